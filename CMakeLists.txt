@@ -1,0 +1,40 @@
+cmake_minimum_required(VERSION 3.20)
+# C is enabled because PCL's config pulls in VTK, which needs it.
+project(crackscan VERSION 0.1.0 LANGUAGES C CXX)
+
+option(CRACKSCAN_BUILD_TESTS "Build the unit tests" ON)
+option(CRACKSCAN_BUILD_BENCHMARKS "Build the benchmark targets" ON)
+option(CRACKSCAN_WITH_TORCH "Build the LibTorch stages (segmentation)" ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  message(STATUS "No build type given; using RelWithDebInfo for this build tree")
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(CrackscanHelpers)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(yaml-cpp REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(fmt REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(TBB REQUIRED)
+
+if(CRACKSCAN_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+endif()
+
+add_subdirectory(src/core)
+add_subdirectory(src/io)
+add_subdirectory(src/sim)
+if(CRACKSCAN_WITH_TORCH)
+  add_subdirectory(src/seg)
+endif()
+add_subdirectory(src/app)
+if(CRACKSCAN_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,20 @@
+#pragma once
+// Each sub-command lives in its own cmd_*.cc: it only parses options and calls library code.
+#include <CLI/CLI.hpp>
+
+namespace crackscan::app {
+
+/// Global flags shared by all commands.
+struct GlobalOptions {
+  std::string log_level = "info";
+};
+
+void addSimulateCommand(CLI::App& app);    // cmd_simulate.cc (sim)
+void addDemoCommand(CLI::App& app);        // cmd_simulate.cc (sim; later the full pipeline)
+void addInspectCommand(CLI::App& app);     // cmd_io.cc (io): summary of a recording / cloud / calib
+void addConvertCommand(CLI::App& app);     // cmd_io.cc (io): bag <-> folder, pcd <-> ply
+void addCalibCommand(CLI::App& app);       // cmd_calib.cc (core): presets, kalibr import
+void addSegmentCommand(CLI::App& app);     // cmd_segment.cc (seg)
+void addBenchCommand(CLI::App& app);       // cmd_bench.cc
+
+}  // namespace crackscan::app

@@ -1,0 +1,37 @@
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <exception>
+#include <iostream>
+
+#include "app/commands.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"crackscan: concrete-crack inspection from handheld camera + LiDAR + IMU recordings"};
+  app.require_subcommand(1);
+  std::string log_level = "info";
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off")
+      ->capture_default_str();
+  app.parse_complete_callback([&] { spdlog::set_level(spdlog::level::from_str(log_level)); });
+  app.set_version_flag("--version", "crackscan 0.1.0");
+
+  crackscan::app::addSimulateCommand(app);
+  crackscan::app::addDemoCommand(app);
+  crackscan::app::addInspectCommand(app);
+  crackscan::app::addConvertCommand(app);
+  crackscan::app::addCalibCommand(app);
+#ifdef CRACKSCAN_WITH_TORCH
+  crackscan::app::addSegmentCommand(app);
+#endif
+  crackscan::app::addBenchCommand(app);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}

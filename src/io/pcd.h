@@ -1,0 +1,16 @@
+#pragma once
+// PCD v0.7 (ascii and binary; binary_compressed is rejected with a clear error).
+#include <string>
+
+#include "io/point_cloud.h"
+
+namespace crackscan::io {
+
+enum class PcdFormat { kAscii, kBinary };
+
+/// Throws std::runtime_error naming the file and the bad header line or field.
+PointCloud readPcd(const std::string& path);
+/// Writes atomically; x y z plus every field with its ScalarType.
+void writePcd(const std::string& path, const PointCloud& cloud, PcdFormat format = PcdFormat::kBinary);
+
+}  // namespace crackscan::io

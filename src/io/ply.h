@@ -1,0 +1,19 @@
+#pragma once
+// PLY (ascii and binary_little_endian), vertex element with arbitrary scalar properties.
+#include <string>
+
+#include "io/point_cloud.h"
+
+namespace crackscan::io {
+
+enum class PlyFormat { kAscii, kBinaryLittleEndian };
+
+PointCloud readPly(const std::string& path);
+void writePly(const std::string& path, const PointCloud& cloud,
+              PlyFormat format = PlyFormat::kBinaryLittleEndian);
+
+/// Reads .pcd or .ply by extension; throws for other extensions.
+PointCloud readCloud(const std::string& path);
+void writeCloud(const std::string& path, const PointCloud& cloud);
+
+}  // namespace crackscan::io

@@ -1,0 +1,1 @@
+#include "io/point_cloud.h"

@@ -1,0 +1,28 @@
+#pragma once
+// A framework-free point cloud with named scalar fields, used by the PCD/PLY readers/writers.
+// Positions are always present; every other attribute is a named column of doubles (stored
+// values keep their file type on write through `types`).
+#include <Eigen/Core>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace crackscan::io {
+
+enum class ScalarType { kInt8, kUInt8, kInt16, kUInt16, kInt32, kUInt32, kFloat32, kFloat64 };
+
+struct PointCloud {
+  std::vector<Eigen::Vector3f> xyz;                   ///< [m]
+  std::map<std::string, std::vector<double>> fields;  ///< e.g. "intensity", "red", "crack_prob"
+  std::map<std::string, ScalarType> types;            ///< file type per field (default float32)
+
+  std::size_t size() const { return xyz.size(); }
+  bool has(const std::string& name) const { return fields.count(name) > 0; }
+  /// Adds (or replaces) a field; throws std::invalid_argument if its length differs from size().
+  void setField(const std::string& name, std::vector<double> values,
+                ScalarType type = ScalarType::kFloat32);
+  /// Throws std::out_of_range naming the field when absent.
+  const std::vector<double>& field(const std::string& name) const;
+};
+
+}  // namespace crackscan::io

@@ -1,0 +1,100 @@
+#pragma once
+// Simulated scene: primitives with procedural concrete materials, cracks, distractors, clutter.
+// YAML format: docs/scene-format.md. World frame: z up, metres.
+//
+// CONTRACT between the scene/render part (scene.*, render.*, ground_truth.*, simulator.*) and the
+// motion part (trajectory.*, imu_sim.*, lidar_sim.*): the motion part uses only Scene::raycast,
+// Scene::appearance, SceneSpec::rig and SceneSpec::trajectory. The scene part may add members.
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/calibration.h"
+#include "core/pose.h"
+
+namespace crackscan::sim {
+
+struct Ray {
+  Vec3 origin;     ///< [m] world
+  Vec3 direction;  ///< unit, world
+};
+
+struct SurfaceHit {
+  double t = 0;          ///< [m] ray parameter (distance along the unit direction)
+  Vec3 p_world;          ///< [m]
+  Vec3 n_world;          ///< unit outward normal
+  int primitive = -1;    ///< index into SceneSpec::primitives
+  int face = -1;         ///< face index for boxes (0..5), 0 otherwise
+};
+
+/// What a surface point looks like; used by the camera renderer and by LiDAR intensity.
+struct Appearance {
+  Vec3 albedo_rgb = Vec3::Constant(0.5);  ///< [0,1] linear, after cracks/stains/markers
+  double lidar_reflectivity = 0.3;        ///< [0,1] -> intensity 0..255 (markers are retro-reflective)
+  bool is_crack = false;                  ///< point lies inside a true crack footprint
+  bool is_concrete = true;                ///< false for clutter
+};
+
+/// Handheld-rig sensor settings (defaults: paper-rig, see configs/rigs/paper-rig.yaml).
+struct RigSpec {
+  Calibration calibration = referenceRigCalibration();
+  double camera_rate_hz = 5.0;
+  double exposure_noise_sigma = 0.01;  ///< [0-1 grey] per-pixel noise
+  double defocus_sigma_px = 0.0;       ///< [px] Gaussian blur, 0 = off
+  double motion_blur = 0.0;            ///< 0 = off, 1 = exposure-time smear from the motion
+  double exposure_time_s = 0.002;      ///< [s]
+  int supersampling = 4;               ///< rays per pixel side (4 -> 16 rays/px)
+  double image_scale = 1.0;            ///< render at a fraction of the full resolution (demo)
+  // LiDAR: Hesai XT32M2X
+  int lidar_channels = 32;
+  double lidar_vertical_fov_deg = 40.3;
+  double lidar_vertical_step_deg = 1.3;
+  double lidar_horizontal_step_deg = 0.18;
+  double lidar_rate_hz = 10.0;
+  double lidar_range_noise_m = 0.005;  ///< 1 sigma
+  double lidar_min_range_m = 0.5;
+  double lidar_max_range_m = 300.0;
+  // IMU: low-cost MEMS at 200 Hz
+  double imu_rate_hz = 200.0;
+  double gyro_noise_density = 1.7e-4;   ///< [rad/s/sqrt(Hz)]
+  double acc_noise_density = 2.0e-3;    ///< [m/s^2/sqrt(Hz)]
+  double gyro_bias_random_walk = 2.0e-5;  ///< [rad/s^2/sqrt(Hz)]
+  double acc_bias_random_walk = 3.0e-4;   ///< [m/s^3/sqrt(Hz)]
+  bool noise_free = false;              ///< disable all sensor noise (tests)
+};
+
+/// Handheld path around the object: counter-clockwise loop(s) with tremor, static start.
+struct TrajectorySpec {
+  Vec3 center = Vec3::Zero();      ///< [m] world point the path circles
+  double radius_x = 1.2, radius_y = 0.6;  ///< [m] ellipse semi-axes of the path (stand-off 0.3-1 m)
+  double height = 0.9;             ///< [m] rig height above ground
+  double height_amplitude = 0.15;  ///< [m] slow up/down
+  double duration_s = 120.0;       ///< [s] total, including the static start
+  double static_start_s = 2.0;     ///< [s] at rest at the start
+  double loops = 1.0;              ///< number of revolutions
+  double tremor_amplitude_m = 0.003;   ///< [m]
+  double tremor_amplitude_deg = 0.3;   ///< [deg]
+  Vec3 look_at = Vec3::Zero();     ///< [m] the camera aims at this point (plus tremor)
+};
+
+// Geometry and materials: owned by the scene part (see scene.cc); declared here so the motion
+// part compiles against a complete type.
+struct SceneSpec;
+
+class Scene {
+ public:
+  explicit Scene(std::shared_ptr<const SceneSpec> spec);
+  /// Nearest hit with t in [t_min, t_max], or nullopt.
+  std::optional<SurfaceHit> raycast(const Ray& ray, double t_min = 1e-6, double t_max = 1e9) const;
+  Appearance appearance(const SurfaceHit& hit) const;
+  const SceneSpec& spec() const { return *spec_; }
+  const RigSpec& rig() const;
+  const TrajectorySpec& trajectory() const;
+
+ private:
+  std::shared_ptr<const SceneSpec> spec_;
+  // acceleration structures may be added by the scene part
+};
+
+}  // namespace crackscan::sim
