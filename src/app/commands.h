@@ -15,6 +15,7 @@ void addInspectCommand(CLI::App& app);     // cmd_io.cc (io): summary of a recor
 void addConvertCommand(CLI::App& app);     // cmd_io.cc (io): bag <-> folder, pcd <-> ply
 void addCalibCommand(CLI::App& app);       // cmd_calib.cc (core): presets, kalibr import
 void addSegmentCommand(CLI::App& app);     // cmd_segment.cc (seg)
+void addOdometryCommand(CLI::App& app);  // cmd_odometry.cc (lio): odometry, clean, eval
 void addBenchCommand(CLI::App& app);       // cmd_bench.cc
 
 }  // namespace crackscan::app

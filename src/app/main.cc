@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
 #ifdef CRACKSCAN_WITH_TORCH
   crackscan::app::addSegmentCommand(app);
 #endif
+  crackscan::app::addOdometryCommand(app);
   crackscan::app::addBenchCommand(app);
 
   try {
