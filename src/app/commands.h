@@ -16,6 +16,7 @@ void addConvertCommand(CLI::App& app);     // cmd_io.cc (io): bag <-> folder, pc
 void addCalibCommand(CLI::App& app);       // cmd_calib.cc (core): presets, kalibr import
 void addSegmentCommand(CLI::App& app);     // cmd_segment.cc (seg)
 void addOdometryCommand(CLI::App& app);  // cmd_odometry.cc (lio): odometry, clean, eval
+void addWidthProfilesCommand(CLI::App& app);  // cmd_measure.cc (measure)
 void addBenchCommand(CLI::App& app);       // cmd_bench.cc
 
 }  // namespace crackscan::app

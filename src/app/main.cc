@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   crackscan::app::addSegmentCommand(app);
 #endif
   crackscan::app::addOdometryCommand(app);
+  crackscan::app::addWidthProfilesCommand(app);
   crackscan::app::addBenchCommand(app);
 
   try {
