@@ -17,6 +17,7 @@ void addCalibCommand(CLI::App& app);       // cmd_calib.cc (core): presets, kali
 void addSegmentCommand(CLI::App& app);     // cmd_segment.cc (seg)
 void addOdometryCommand(CLI::App& app);  // cmd_odometry.cc (lio): odometry, clean, eval
 void addWidthProfilesCommand(CLI::App& app);  // cmd_measure.cc (measure)
+void addFuseCommand(CLI::App& app);        // cmd_fuse.cc (fusion): fuse, eval semantic
 void addBenchCommand(CLI::App& app);       // cmd_bench.cc
 
 }  // namespace crackscan::app

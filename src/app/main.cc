@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
 #endif
   crackscan::app::addOdometryCommand(app);
   crackscan::app::addWidthProfilesCommand(app);
+  crackscan::app::addFuseCommand(app);
   crackscan::app::addBenchCommand(app);
 
   try {
