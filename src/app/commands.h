@@ -18,6 +18,7 @@ void addSegmentCommand(CLI::App& app);     // cmd_segment.cc (seg)
 void addOdometryCommand(CLI::App& app);  // cmd_odometry.cc (lio): odometry, clean, eval
 void addWidthProfilesCommand(CLI::App& app);  // cmd_measure.cc (measure)
 void addFuseCommand(CLI::App& app);        // cmd_fuse.cc (fusion): fuse, eval semantic
+void addCleanCommand(CLI::App& app);       // cmd_clean.cc (cloud)
 void addBenchCommand(CLI::App& app);       // cmd_bench.cc
 
 }  // namespace crackscan::app

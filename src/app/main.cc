@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   crackscan::app::addOdometryCommand(app);
   crackscan::app::addWidthProfilesCommand(app);
   crackscan::app::addFuseCommand(app);
+  crackscan::app::addCleanCommand(app);
   crackscan::app::addBenchCommand(app);
 
   try {
