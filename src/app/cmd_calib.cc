@@ -31,6 +31,8 @@ void addCalibCommand(CLI::App& app) {
     spdlog::info("wrote {}", kalibr_out);
   });
 
+  addCalibRefineCommands(*calib);
+
   auto* show = calib->add_subcommand("show", "Print a calibration file");
   static std::string show_in;
   static bool show_json = false;

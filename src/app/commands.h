@@ -19,6 +19,8 @@ void addOdometryCommand(CLI::App& app);  // cmd_odometry.cc (lio): odometry, cle
 void addWidthProfilesCommand(CLI::App& app);  // cmd_measure.cc (measure)
 void addFuseCommand(CLI::App& app);        // cmd_fuse.cc (fusion): fuse, eval semantic
 void addCleanCommand(CLI::App& app);       // cmd_clean.cc (cloud)
+/// Adds `intrinsics` and `lidar-camera` under the existing `calib` command (cmd_calib_refine.cc).
+void addCalibRefineCommands(CLI::App& calib);
 void addBenchCommand(CLI::App& app);       // cmd_bench.cc
 
 }  // namespace crackscan::app
