@@ -23,6 +23,13 @@ struct PointCloud {
                 ScalarType type = ScalarType::kFloat32);
   /// Throws std::out_of_range naming the field when absent.
   const std::vector<double>& field(const std::string& name) const;
+  /// File type of a field (float32 when `types` has no entry).
+  ScalarType typeOf(const std::string& name) const;
 };
+
+/// Bytes per value (1, 2, 4 or 8).
+std::size_t scalarSize(ScalarType t);
+/// "int8" ... "float64".
+std::string toString(ScalarType t);
 
 }  // namespace crackscan::io

@@ -50,6 +50,11 @@ struct WriteOptions {
   bool compress_images = false;  ///< CompressedImage (jpeg) instead of raw Image
   std::string image_format = "jpg";  ///< for compressed images and the folder layout
   enum class LidarLayout { kHesai, kVelodyne, kOuster } lidar_layout = LidarLayout::kHesai;
+  /// Raw sensor_msgs/Image encoding: "" = from the cv::Mat type (mono8, bgr8, mono16, bgr16);
+  /// or rgb8, rgb16, 16UC1 (the Mat stays BGR; io swaps channels). See docs/formats.md.
+  std::string image_encoding;
+  int jpeg_quality = 95;  ///< [0-100] for JPEG (CompressedImage and folder images)
+  std::string lidar_frame = "lidar", imu_frame = "imu", camera_frame = "camera";  ///< header.frame_id
 };
 
 /// Streaming writer (the simulator writes minutes of 12 MP images without holding them).
@@ -67,6 +72,8 @@ std::unique_ptr<RecordingWriter> openFolderWriter(const std::string& dir, const 
 
 /// Streaming reader: calls the handlers in time order per kind (images decoded one at a time).
 /// Returns the report; bad items are skipped and counted, never fatal unless the whole source is bad.
+/// Bags are reordered within a 2 s window of header stamps; an item later than that is dropped
+/// and counted (readRecording sorts without a window). Kinds are interleaved roughly by time.
 struct RecordingHandlers {
   std::function<void(const LidarScan&)> on_scan;
   std::function<void(const ImuSample&)> on_imu;

@@ -1,0 +1,484 @@
+// ROS1 bags (format 2.0) through Debian's librosbag_storage. All ROS types stay in this file.
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <sensor_msgs/CompressedImage.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/Imu.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <map>
+#include <set>
+#include <stdexcept>
+
+#include "core/atomic_file.h"
+#include "io/detail.h"
+#include "io/lidar_layout.h"
+#include "io/recording.h"
+#include "io/recording_impl.h"
+
+// A message type that deserialises only the std_msgs/Header at the start of any stamped message,
+// so images can be ordered by header stamp without decoding (or holding) their pixels.
+namespace crackscan::io::detail {
+struct HeaderOnly {
+  std_msgs::Header header;
+};
+}  // namespace crackscan::io::detail
+
+namespace ros::message_traits {
+template <>
+struct MD5Sum<crackscan::io::detail::HeaderOnly> {
+  static const char* value() { return "*"; }
+  static const char* value(const crackscan::io::detail::HeaderOnly&) { return "*"; }
+};
+template <>
+struct DataType<crackscan::io::detail::HeaderOnly> {
+  static const char* value() { return "*"; }
+  static const char* value(const crackscan::io::detail::HeaderOnly&) { return "*"; }
+};
+template <>
+struct Definition<crackscan::io::detail::HeaderOnly> {
+  static const char* value() { return ""; }
+  static const char* value(const crackscan::io::detail::HeaderOnly&) { return ""; }
+};
+}  // namespace ros::message_traits
+
+namespace ros::serialization {
+template <>
+struct Serializer<crackscan::io::detail::HeaderOnly> {
+  template <typename Stream>
+  inline static void read(Stream& stream, crackscan::io::detail::HeaderOnly& m) {
+    stream.next(m.header);  // the rest of the message is left unread
+  }
+};
+}  // namespace ros::serialization
+
+namespace crackscan::io {
+
+namespace fs = std::filesystem;
+using detail::formatStampSeconds9;
+
+namespace {
+
+ros::Time toRos(TimeNs t) {
+  ros::Time r;
+  r.fromNSec(static_cast<std::uint64_t>(t));
+  return r;
+}
+TimeNs fromRos(const ros::Time& t) { return fromSecNsec(t.sec, t.nsec); }
+
+// rosbag refuses message times below ros::TIME_MIN (1 ns); simulated data may start at 0.
+ros::Time bagTime(TimeNs t) { return toRos(std::max<TimeNs>(t, 1)); }
+
+std::uint8_t rosDatatype(ScalarType t) {
+  using sensor_msgs::PointField;
+  switch (t) {
+    case ScalarType::kInt8: return PointField::INT8;
+    case ScalarType::kUInt8: return PointField::UINT8;
+    case ScalarType::kInt16: return PointField::INT16;
+    case ScalarType::kUInt16: return PointField::UINT16;
+    case ScalarType::kInt32: return PointField::INT32;
+    case ScalarType::kUInt32: return PointField::UINT32;
+    case ScalarType::kFloat32: return PointField::FLOAT32;
+    case ScalarType::kFloat64: return PointField::FLOAT64;
+  }
+  return PointField::FLOAT32;
+}
+
+bool fromRosDatatype(std::uint8_t d, ScalarType* t) {
+  using sensor_msgs::PointField;
+  switch (d) {
+    case PointField::INT8: *t = ScalarType::kInt8; return true;
+    case PointField::UINT8: *t = ScalarType::kUInt8; return true;
+    case PointField::INT16: *t = ScalarType::kInt16; return true;
+    case PointField::UINT16: *t = ScalarType::kUInt16; return true;
+    case PointField::INT32: *t = ScalarType::kInt32; return true;
+    case PointField::UINT32: *t = ScalarType::kUInt32; return true;
+    case PointField::FLOAT32: *t = ScalarType::kFloat32; return true;
+    case PointField::FLOAT64: *t = ScalarType::kFloat64; return true;
+    default: return false;
+  }
+}
+
+std::string imageTopicFor(const WriteOptions& o) {
+  const std::string& t = o.topics.image;
+  const bool ends = t.size() >= 11 && t.compare(t.size() - 11, 11, "/compressed") == 0;
+  if (o.compress_images) return ends ? t : t + "/compressed";
+  return t;
+}
+
+class BagWriter final : public RecordingWriter {
+ public:
+  BagWriter(const std::string& path, const WriteOptions& options)
+      : path_(path), tmp_(path + ".tmp." + std::to_string(::getpid())), options_(options) {
+    if (options.compress_images) ext_ = detail::imageExtension(options.image_format);
+    if (fs::path(path).has_parent_path()) ensureDirectory(fs::path(path).parent_path().string());
+    try {
+      bag_.open(tmp_, rosbag::bagmode::Write);
+      bag_.setCompression(rosbag::compression::Uncompressed);
+    } catch (const rosbag::BagException& e) {
+      throw std::runtime_error(path + ": cannot open bag for writing: " + e.what());
+    }
+    image_topic_ = imageTopicFor(options);
+  }
+  ~BagWriter() override {
+    if (closed_) return;
+    try {
+      bag_.close();
+    } catch (...) {
+    }
+    std::error_code ec;
+    fs::remove(tmp_, ec);
+  }
+
+  void write(const LidarScan& scan) override {
+    detail::checkRosStamp(scan.stamp, path_ + ": " + options_.topics.lidar);
+    sensor_msgs::PointCloud2 m;
+    m.header.seq = seq_lidar_++;
+    m.header.stamp = toRos(scan.stamp);
+    m.header.frame_id = options_.lidar_frame;
+    const auto layout = detail::layoutFor(options_.lidar_layout);
+    for (const auto& f : layout.fields) {
+      if (!scan.has_point_times && (f.name == "timestamp" || f.name == "time" || f.name == "t")) continue;
+      sensor_msgs::PointField pf;
+      pf.name = f.name;
+      pf.offset = f.offset;
+      pf.datatype = rosDatatype(f.type);
+      pf.count = 1;
+      m.fields.push_back(pf);
+    }
+    m.height = 1;
+    m.width = static_cast<std::uint32_t>(scan.points.size());
+    m.is_bigendian = false;
+    m.point_step = layout.point_step;
+    m.row_step = m.point_step * m.width;
+    m.data = detail::packScan(scan, options_.lidar_layout);
+    m.is_dense = true;
+    for (const auto& p : scan.points)
+      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) m.is_dense = false;
+    put(options_.topics.lidar, scan.stamp, m);
+  }
+
+  void write(const ImuSample& s) override {
+    detail::checkRosStamp(s.t, path_ + ": " + options_.topics.imu);
+    sensor_msgs::Imu m;
+    m.header.seq = seq_imu_++;
+    m.header.stamp = toRos(s.t);
+    m.header.frame_id = options_.imu_frame;
+    m.orientation.x = s.orientation.x();
+    m.orientation.y = s.orientation.y();
+    m.orientation.z = s.orientation.z();
+    m.orientation.w = s.orientation.w();
+    m.angular_velocity.x = s.gyro.x();
+    m.angular_velocity.y = s.gyro.y();
+    m.angular_velocity.z = s.gyro.z();
+    m.linear_acceleration.x = s.acc.x();
+    m.linear_acceleration.y = s.acc.y();
+    m.linear_acceleration.z = s.acc.z();
+    put(options_.topics.imu, s.t, m);  // covariances 0 = "unknown" (sensor_msgs/Imu comment)
+  }
+
+  void write(const ImageFrame& f) override {
+    detail::checkRosStamp(f.stamp, path_ + ": " + image_topic_);
+    if (f.image.empty())
+      throw std::invalid_argument(path_ + ": empty image at stamp " + formatStampSeconds9(f.stamp));
+    if (options_.compress_images) {
+      sensor_msgs::CompressedImage m;
+      m.header.seq = seq_image_++;
+      m.header.stamp = toRos(f.stamp);
+      m.header.frame_id = options_.camera_frame;
+      m.format = ext_ == ".png" ? "png" : "jpeg";
+      m.data = detail::compressImage(f.image, ext_, options_.jpeg_quality, f.stamp);
+      put(image_topic_, f.stamp, m);
+    } else {
+      sensor_msgs::Image m;
+      m.header.seq = seq_image_++;
+      m.header.stamp = toRos(f.stamp);
+      m.header.frame_id = options_.camera_frame;
+      m.encoding = detail::encodingFor(f.image, options_.image_encoding, f.stamp);
+      m.height = static_cast<std::uint32_t>(f.image.rows);
+      m.width = static_cast<std::uint32_t>(f.image.cols);
+      m.is_bigendian = false;
+      detail::packImage(f.image, m.encoding, &m.data, &m.step);
+      put(image_topic_, f.stamp, m);
+    }
+  }
+
+  void close() override {
+    if (closed_) throw std::logic_error(path_ + ": bag writer closed twice");
+    try {
+      bag_.close();
+    } catch (const rosbag::BagException& e) {
+      throw std::runtime_error(path_ + ": cannot finish bag: " + e.what());
+    }
+    std::error_code ec;
+    fs::rename(tmp_, path_, ec);
+    if (ec) {
+      fs::remove(tmp_, ec);
+      throw std::runtime_error(path_ + ": cannot rename temporary bag: " + ec.message());
+    }
+    closed_ = true;
+  }
+
+ private:
+  template <typename M>
+  void put(const std::string& topic, TimeNs t, const M& m) {
+    if (closed_) throw std::logic_error(path_ + ": write after close");
+    try {
+      bag_.write(topic, bagTime(t), m);
+    } catch (const rosbag::BagException& e) {
+      throw std::runtime_error(path_ + ": writing " + topic + " at " + formatStampSeconds9(t) + ": " + e.what());
+    }
+  }
+
+  std::string path_, tmp_;
+  WriteOptions options_;
+  std::string ext_, image_topic_;
+  rosbag::Bag bag_;
+  bool closed_ = false;
+  std::uint32_t seq_lidar_ = 0, seq_imu_ = 0, seq_image_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<RecordingWriter> openBagWriter(const std::string& path, const WriteOptions& options) {
+  return std::make_unique<BagWriter>(path, options);
+}
+
+void writeBag(const std::string& path, const Recording& recording, const WriteOptions& options) {
+  BagWriter w(path, options);
+  // Interleave by time so the bag's chunks are time-local like a real recording.
+  std::size_t i = 0, j = 0, k = 0;
+  const auto& S = recording.scans;
+  const auto& I = recording.imu;
+  const auto& F = recording.images;
+  constexpr TimeNs kEnd = std::numeric_limits<TimeNs>::max();
+  while (i < S.size() || j < I.size() || k < F.size()) {
+    const TimeNs ts = i < S.size() ? S[i].stamp : kEnd;
+    const TimeNs ti = j < I.size() ? I[j].t : kEnd;
+    const TimeNs tf = k < F.size() ? F[k].stamp : kEnd;
+    if (ti <= ts && ti <= tf) w.write(I[j++]);
+    else if (ts <= tf) w.write(S[i++]);
+    else w.write(F[k++]);
+  }
+  w.close();
+}
+
+
+namespace detail {
+
+namespace {
+
+std::string listTopics(const std::map<std::string, std::string>& types) {
+  std::string s;
+  for (const auto& [t, ty] : types) s += (s.empty() ? "" : ", ") + t + " [" + ty + "]";
+  return s.empty() ? "(none)" : s;
+}
+
+bool endsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+LidarScan decodeCloud2(const sensor_msgs::PointCloud2& m, const std::string& source, DecodeStats* st) {
+  const TimeNs stamp = fromRos(m.header.stamp);
+  const std::string at = source + ": scan at " + formatStampSeconds9(stamp);
+  if (m.is_bigendian) throw std::runtime_error(at + ": big-endian PointCloud2 is not supported");
+  std::vector<FieldSpec> fields;
+  for (const auto& f : m.fields) {
+    FieldSpec fs;
+    fs.name = f.name;
+    fs.offset = f.offset;
+    if (!fromRosDatatype(f.datatype, &fs.type)) continue;  // unknown types: field ignored
+    fields.push_back(fs);
+  }
+  const std::size_t row_bytes = static_cast<std::size_t>(m.point_step) * m.width;
+  if (m.point_step == 0 || m.row_step < row_bytes ||
+      m.data.size() < static_cast<std::size_t>(m.row_step) * m.height)
+    throw std::runtime_error(at + ": data size " + std::to_string(m.data.size()) +
+                             " inconsistent with width " + std::to_string(m.width) + ", height " +
+                             std::to_string(m.height) + ", point_step " + std::to_string(m.point_step) +
+                             ", row_step " + std::to_string(m.row_step));
+  if (m.height <= 1)
+    return decodeRows(m.data.data(), m.width * static_cast<std::size_t>(m.height), m.point_step,
+                      fields, stamp, source, st);
+  // Organised cloud: rows may be padded, decode row by row.
+  LidarScan all;
+  for (std::uint32_t r = 0; r < m.height; ++r) {
+    LidarScan part = decodeRows(m.data.data() + static_cast<std::size_t>(r) * m.row_step, m.width,
+                                m.point_step, fields, stamp, source, st);
+    all.stamp = part.stamp;
+    all.has_point_times = part.has_point_times;
+    all.points.insert(all.points.end(), part.points.begin(), part.points.end());
+  }
+  return all;
+}
+
+}  // namespace
+
+ReadReport streamBag(const std::string& path, const RecordingHandlers& handlers,
+                     const ReadOptions& options, TimeNs reorder_window) {
+  ReadReport report;
+  Reporter rep(&report);
+  rosbag::Bag bag;
+  try {
+    bag.open(path, rosbag::bagmode::Read);
+  } catch (const rosbag::BagUnindexedException&) {
+    throw std::runtime_error(path + ": bag is truncated or was not closed (no index); "
+                                    "repair it with `rosbag reindex` and read the .orig-free copy");
+  } catch (const rosbag::BagException& e) {
+    throw std::runtime_error(path + ": cannot read bag (truncated or not a ROS1 bag?): " + e.what());
+  }
+
+  std::map<std::string, std::string> types;
+  try {
+    rosbag::View all(bag);
+    for (const rosbag::ConnectionInfo* c : all.getConnections()) types[c->topic] = c->datatype;
+  } catch (const rosbag::BagException& e) {
+    throw std::runtime_error(path + ": cannot read bag index: " + e.what());
+  }
+  auto require = [&](const std::string& topic, const std::vector<std::string>& ok) {
+    const auto it = types.find(topic);
+    if (it == types.end())
+      throw std::runtime_error(path + ": topic " + topic + " not found; topics present: " + listTopics(types));
+    if (std::find(ok.begin(), ok.end(), it->second) == ok.end())
+      throw std::runtime_error(path + ": topic " + topic + " has type " + it->second + ", expected " + ok[0]);
+  };
+  const ReadOptions& o = options;
+  require(o.topics.lidar, {"sensor_msgs/PointCloud2"});
+  require(o.topics.imu, {"sensor_msgs/Imu"});
+  std::string image_topic = o.topics.image;
+  if (o.read_images) {
+    // The rig records both /rgb and /rgb/compressed; accept whichever exists.
+    if (!types.count(image_topic)) {
+      const std::string alt = endsWith(image_topic, "/compressed")
+                                  ? image_topic.substr(0, image_topic.size() - 11)
+                                  : image_topic + "/compressed";
+      if (types.count(alt)) {
+        rep.warn("image topic", path + ": image topic " + image_topic + " not found, reading " + alt);
+        image_topic = alt;
+      }
+    }
+    require(image_topic, {"sensor_msgs/Image", "sensor_msgs/CompressedImage"});
+  }
+  std::vector<std::string> topics = {o.topics.lidar, o.topics.imu};
+  if (o.read_images) topics.push_back(image_topic);
+  const bool compressed = o.read_images && types[image_topic] == "sensor_msgs/CompressedImage";
+
+  StampOrderer scans(o.topics.lidar, reorder_window, &report.skipped_scans, &rep);
+  StampOrderer imus(o.topics.imu, reorder_window, &report.skipped_imu, &rep);
+  StampOrderer images(image_topic, reorder_window, &report.skipped_images, &rep);
+
+  auto decodeImage = [&, image_topic](const rosbag::MessageInstance& mi) {
+    ImageFrame fr;
+    std::string why;
+    if (compressed) {
+      const auto m = mi.instantiate<sensor_msgs::CompressedImage>();
+      if (!m) return;
+      fr.stamp = fromRos(m->header.stamp);
+      const std::string fmt = lower(m->format);
+      if (fmt.find("compresseddepth") != std::string::npos) {
+        why = "compressedDepth format '" + m->format + "' is not supported";
+      } else if (fmt.find("jpeg") == std::string::npos && fmt.find("jpg") == std::string::npos &&
+                 fmt.find("png") == std::string::npos) {
+        why = "unknown CompressedImage format '" + m->format + "'";
+      } else {
+        fr.image = cv::imdecode(m->data, cv::IMREAD_UNCHANGED);
+        if (fr.image.empty()) why = "cannot decode " + m->format + " data";
+        else if (fr.image.channels() == 4) cv::cvtColor(fr.image, fr.image, cv::COLOR_BGRA2BGR);
+        // image_transport names the source encoding first ("rgb8; jpeg compressed bgr8"):
+        // OpenCV decodes colour JPEG/PNG to BGR either way, so no swap is needed.
+      }
+    } else {
+      const auto m = mi.instantiate<sensor_msgs::Image>();
+      if (!m) return;
+      fr.stamp = fromRos(m->header.stamp);
+      fr.image = unpackImage(m->encoding, m->width, m->height, m->step, m->is_bigendian != 0,
+                             m->data.data(), m->data.size(), &why);
+    }
+    if (fr.image.empty()) {
+      ++report.skipped_images;
+      rep.warn(image_topic + " decode", image_topic + ": image at " + formatStampSeconds9(fr.stamp) +
+                                            ": " + why + "; skipped");
+      return;
+    }
+    ++report.images;
+    if (handlers.on_image) handlers.on_image(fr);
+  };
+
+  try {
+    rosbag::View view(bag, rosbag::TopicQuery(topics));
+    for (const rosbag::MessageInstance& mi : view) {
+      const std::string& topic = mi.getTopic();
+      try {
+        if (topic == o.topics.lidar) {
+          const auto m = mi.instantiate<sensor_msgs::PointCloud2>();
+          if (!m) continue;
+          DecodeStats st;
+          LidarScan scan;
+          try {
+            scan = decodeCloud2(*m, topic, &st);
+          } catch (const std::runtime_error& e) {
+            ++report.skipped_scans;
+            rep.warn(topic + " bad", std::string(e.what()) + "; skipped");
+            continue;
+          }
+          auto shared = std::make_shared<LidarScan>(std::move(scan));
+          scans.push(shared->stamp, [&, shared, st, topic] {
+            reportScan(&rep, topic, *shared, st);
+            ++report.scans;
+            if (handlers.on_scan) handlers.on_scan(*shared);
+          });
+        } else if (topic == o.topics.imu) {
+          const auto m = mi.instantiate<sensor_msgs::Imu>();
+          if (!m) continue;
+          ImuSample s;
+          s.t = fromRos(m->header.stamp);
+          s.gyro = Vec3(m->angular_velocity.x, m->angular_velocity.y, m->angular_velocity.z);
+          s.acc = Vec3(m->linear_acceleration.x, m->linear_acceleration.y, m->linear_acceleration.z);
+          // orientation_covariance[0] == -1 marks "no orientation" (sensor_msgs/Imu comment).
+          if (m->orientation_covariance[0] != -1.0)
+            s.orientation = Quat(m->orientation.w, m->orientation.x, m->orientation.y, m->orientation.z);
+          if (!s.gyro.allFinite() || !s.acc.allFinite()) {
+            ++report.skipped_imu;
+            rep.warn(topic + " nan", topic + ": sample at " + formatStampSeconds9(s.t) +
+                                         " has non-finite values; skipped");
+            continue;
+          }
+          finishImu(&s, o);
+          imus.push(s.t, [&, s] {
+            ++report.imu_samples;
+            if (handlers.on_imu) handlers.on_imu(s);
+          });
+        } else if (topic == image_topic) {
+          // Order by header stamp without decoding; pixels are read when delivered.
+          const auto h = mi.instantiate<HeaderOnly>();
+          if (!h) continue;
+          rosbag::MessageInstance keep = mi;
+          images.push(fromRos(h->header.stamp), [&, keep] { decodeImage(keep); });
+        }
+      } catch (const rosbag::BagException& e) {
+        std::size_t* counter = topic == o.topics.lidar ? &report.skipped_scans
+                               : topic == o.topics.imu ? &report.skipped_imu
+                                                       : &report.skipped_images;
+        ++*counter;
+        rep.warn(topic + " unreadable", path + ": " + topic + " message at bag time " +
+                                            formatStampSeconds9(fromRos(mi.getTime())) +
+                                            " unreadable (" + e.what() + "); skipped");
+      }
+    }
+    scans.flush();
+    imus.flush();
+    images.flush();
+  } catch (const rosbag::BagException& e) {
+    throw std::runtime_error(path + ": bag read failed (truncated?): " + e.what());
+  }
+  rep.finish();
+  return report;
+}
+
+}  // namespace detail
+}  // namespace crackscan::io
