@@ -1,0 +1,468 @@
+#include "lio/odometry.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <chrono>
+#include <ctime>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "lio/plane.h"
+
+namespace crackscan::lio {
+namespace {
+
+constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+
+double cpuMs() { return 1e3 * static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
+
+double elapsedMs(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+const char* toString(ScanStatus s) {
+  switch (s) {
+    case ScanStatus::kUpdated: return "updated";
+    case ScanStatus::kMapInit: return "map_init";
+    case ScanStatus::kNoUpdate: return "no_update";
+    case ScanStatus::kSkippedBeforeImu: return "skipped_before_imu";
+    case ScanStatus::kSkippedAfterImu: return "skipped_after_imu";
+    case ScanStatus::kSkippedOutOfOrder: return "skipped_out_of_order";
+    case ScanStatus::kSkippedEmpty: return "skipped_empty";
+  }
+  return "unknown";
+}
+
+LidarInertialOdometry::LidarInertialOdometry(const LioOptions& options, const Pose& T_imu_lidar)
+    : o_(options), T_imu_lidar_init_(T_imu_lidar), map_(options.map_voxel_m, options.map_cell_m, options.map_voxel_average) {
+  o_.Check();
+  dim_ = o_.estimate_extrinsic ? kFullDim : kBaseDim;
+  x_.R_il = T_imu_lidar.linear();
+  x_.t_il = T_imu_lidar.translation();
+}
+
+void LidarInertialOdometry::addImu(const ImuSample& s) {
+  if (!imu_.empty() && s.t <= imu_.back().t) {
+    ++report_.imu_out_of_order;
+    return;
+  }
+  if (!s.gyro.allFinite() || !s.acc.allFinite()) {
+    ++report_.imu_out_of_order;
+    return;
+  }
+  imu_.push_back(s);
+}
+
+bool LidarInertialOdometry::initialize() {
+  if (imu_.empty()) return false;
+  if (imu_.back().t < imu_.front().t + fromSeconds(o_.init_duration_s)) return false;
+  ImuInitResult init = initializeImu(imu_, o_);
+  report_.init = init;
+  if (!init.ok) throw std::runtime_error("LIO initialisation failed: " + init.error);
+  if (init.acc_was_in_g)
+    report_.warnings.push_back("accelerometer reports in g (static |acc| = " +
+                               std::to_string(init.mean_acc_norm) + "); scaled to m/s^2");
+  if (init.moving)
+    report_.warnings.push_back("IMU start does not look static (gyro std " + std::to_string(init.gyro_std) +
+                               " rad/s); initial gravity and gyro bias may be off");
+  t_origin_ = imu_.front().t;
+  t_state_ = 0;
+  imu_cursor_ = 0;
+  acc_scale_ = init.acc_scale;
+  x_.R.setIdentity();
+  x_.p.setZero();
+  x_.v.setZero();
+  x_.bg = init.gyro_bias;
+  x_.ba.setZero();
+  x_.g = init.gravity;
+  P_ = Eigen::MatrixXd::Zero(dim_, dim_);
+  // The first IMU frame is the world frame: pose known up to round-off; gravity carries roll/pitch.
+  const double sv = o_.init_velocity_sigma, sbg = o_.init_gyro_bias_sigma, sba = o_.init_acc_bias_sigma,
+               sg = o_.init_gravity_sigma;
+  for (int i = 0; i < 3; ++i) {
+    P_(kRot + i, kRot + i) = 1e-8;
+    P_(kPos + i, kPos + i) = 1e-8;
+    P_(kVel + i, kVel + i) = sv * sv;
+    P_(kBg + i, kBg + i) = sbg * sbg;
+    P_(kBa + i, kBa + i) = sba * sba;
+    P_(kGrav + i, kGrav + i) = sg * sg;
+    if (dim_ == kFullDim) {
+      const double sr = o_.extrinsic_rot_sigma_deg * kDegToRad, st = o_.extrinsic_trans_sigma_m;
+      P_(kExtRot + i, kExtRot + i) = sr * sr;
+      P_(kExtPos + i, kExtPos + i) = st * st;
+    }
+  }
+  initialized_ = true;
+  return true;
+}
+
+void LidarInertialOdometry::propagateTo(double t_target, ScanStats& stats, std::vector<Segment>* segs,
+                                        std::vector<std::pair<double, Pose>>* poses) {
+  const std::size_t n = imu_.size();
+  while (t_state_ < t_target - 1e-12) {
+    while (imu_cursor_ + 1 < n && rel(imu_[imu_cursor_ + 1].t) <= t_state_ + 1e-12) ++imu_cursor_;
+    const std::size_t k = imu_cursor_;
+    const bool has_next = k + 1 < n;
+    const double t_sample_next = has_next ? rel(imu_[k + 1].t) : std::numeric_limits<double>::infinity();
+    const double t_next = std::min(t_target, t_sample_next);
+    // Mid-point input over the sample interval (FAST-LIO averages consecutive samples).
+    Vec3 gyro = imu_[k].gyro, acc = imu_[k].acc;
+    if (has_next) {
+      gyro = 0.5 * (gyro + imu_[k + 1].gyro);
+      acc = 0.5 * (acc + imu_[k + 1].acc);
+      const double interval = t_sample_next - rel(imu_[k].t);
+      stats.max_imu_step_s = std::max(stats.max_imu_step_s, interval);
+      if (interval > o_.imu_gap_s && k != last_gap_counted_) {
+        last_gap_counted_ = k;
+        stats.imu_gap = true;
+        ++report_.imu_gaps;
+        report_.max_imu_gap_s = std::max(report_.max_imu_gap_s, interval);
+      }
+    }
+    acc *= acc_scale_;
+    const double step = t_next - t_state_;
+    // Bounded sub-steps: a long gap is bridged with the held input instead of one huge step.
+    const int nsub = std::max(1, static_cast<int>(std::ceil(step / o_.max_step_s - 1e-9)));
+    const double h = step / nsub;
+    for (int s = 0; s < nsub; ++s) {
+      if (segs)
+        segs->push_back({t_state_, x_.R, x_.p, x_.v, x_.R * expSO3(0.5 * h * (gyro - x_.bg)) * (acc - x_.ba) + x_.g,
+                         gyro - x_.bg});
+      propagate(x_, P_, gyro, acc, h, o_);
+      t_state_ += h;
+    }
+    t_state_ = t_next;
+    if (t_next == t_sample_next) {
+      ++stats.imu_samples;
+      if (poses) poses->emplace_back(t_state_, x_.T_world_imu());
+    }
+  }
+}
+
+ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t index) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  const double cpu0 = cpuMs();
+  ScanOutput out;
+  ScanStats& st = out.stats;
+  st.index = index;
+  st.stamp = scan.stamp;
+  st.raw_points = scan.points.size();
+  st.has_point_times = scan.has_point_times;
+  ++report_.scans_in;
+  auto skip = [&](ScanStatus s, std::size_t& counter) {
+    st.status = s;
+    ++counter;
+    st.time_ms = elapsedMs(wall0);
+    st.cpu_ms = cpuMs() - cpu0;
+    return out;
+  };
+  if (!initialized_ && !initialize()) return skip(ScanStatus::kSkippedBeforeImu, report_.skipped_before_imu);
+  if (!scan.has_point_times) ++report_.scans_without_point_times;
+
+  // --- range filter (blind / max range), stride
+  std::vector<Vec3> pts;
+  std::vector<double> times;
+  std::vector<float> intens;
+  pts.reserve(scan.points.size() / static_cast<std::size_t>(o_.point_stride) + 1);
+  times.reserve(pts.capacity());
+  intens.reserve(pts.capacity());
+  const double scan_rel = rel(scan.stamp);
+  double t_min = std::numeric_limits<double>::infinity(), t_max = -t_min;
+  for (std::size_t i = 0; i < scan.points.size(); i += static_cast<std::size_t>(o_.point_stride)) {
+    const LidarPoint& lp = scan.points[i];
+    const Vec3 p(lp.x, lp.y, lp.z);
+    if (!p.allFinite()) continue;
+    const double r = p.norm();
+    if (r < o_.blind_m || r > o_.max_range_m) continue;
+    const double t = scan_rel + (scan.has_point_times ? static_cast<double>(lp.time_offset) : 0.0);
+    pts.push_back(p);
+    times.push_back(t);
+    intens.push_back(lp.intensity);
+    t_min = std::min(t_min, t);
+    t_max = std::max(t_max, t);
+  }
+  st.range_points = pts.size();
+  if (pts.empty()) return skip(ScanStatus::kSkippedEmpty, report_.skipped_empty);
+  st.end_time = t_origin_ + fromSeconds(t_max);
+  if (t_min < 0) return skip(ScanStatus::kSkippedBeforeImu, report_.skipped_before_imu);
+  if (t_max > rel(imu_.back().t)) return skip(ScanStatus::kSkippedAfterImu, report_.skipped_after_imu);
+  if (t_max <= t_state_) return skip(ScanStatus::kSkippedOutOfOrder, report_.skipped_out_of_order);
+
+  // --- forward propagation to the scan end, keeping the pieces for the backward pass
+  const double t_start = t_state_;
+  std::vector<Segment> segs;
+  std::vector<std::pair<double, Pose>> poses;
+  if (!have_prev_scan_) poses.emplace_back(t_state_, x_.T_world_imu());
+  propagateTo(t_max, st, &segs, &poses);
+  if (poses.empty() || poses.back().first < t_max) poses.emplace_back(t_max, x_.T_world_imu());
+
+  // --- backward propagation: every point to the LiDAR frame at the scan end (FAST-LIO sec. IV-C)
+  const Mat3 Re_T = x_.R.transpose();
+  const Vec3 pe = x_.p;
+  const Mat3 R_il = x_.R_il, R_li = x_.R_il.transpose();
+  const Vec3 t_il = x_.t_il;
+  if (scan.has_point_times && !segs.empty()) {
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      auto it = std::upper_bound(segs.begin(), segs.end(), times[i],
+                                 [](double t, const Segment& s) { return t < s.t0; });
+      const Segment& sg = it == segs.begin() ? segs.front() : *(it - 1);
+      const double tau = times[i] - sg.t0;
+      const Mat3 Rj = sg.R * expSO3(sg.w * tau);
+      const Vec3 pj = sg.p + sg.v * tau + 0.5 * sg.a_world * tau * tau;
+      const Vec3 p_imu_end = Re_T * (Rj * (R_il * pts[i] + t_il) + pj - pe);
+      pts[i] = R_li * (p_imu_end - t_il);
+    }
+  }
+
+  // --- downsample for the update
+  std::vector<Vec3> upd = voxelDownsample(pts, o_.scan_voxel_m);
+  if (o_.max_update_points > 0 && upd.size() > static_cast<std::size_t>(o_.max_update_points)) {
+    std::vector<Vec3> sub;
+    const double stride = static_cast<double>(upd.size()) / o_.max_update_points;
+    for (int i = 0; i < o_.max_update_points; ++i) sub.push_back(upd[static_cast<std::size_t>(i * stride)]);
+    upd.swap(sub);
+  }
+  st.update_points = upd.size();
+
+  const Pose T_prior = x_.T_world_imu();
+  if (map_.empty()) {
+    st.status = ScanStatus::kMapInit;
+  } else {
+    st.status = ScanStatus::kUpdated;
+    update(upd, st);
+    if (st.status == ScanStatus::kUpdated) ++report_.scans_updated;
+    if (st.status == ScanStatus::kNoUpdate) ++report_.scans_no_update;
+    if (st.degenerate) ++report_.scans_degenerate;
+  }
+
+  // --- map insertion with the posterior
+  const Mat3 R_wl = x_.R * x_.R_il;
+  const Vec3 t_wl = x_.R * x_.t_il + x_.p;
+  std::vector<Vec3> upd_world(upd.size());
+  for (std::size_t i = 0; i < upd.size(); ++i) upd_world[i] = R_wl * upd[i] + t_wl;
+  map_.insert(upd_world);
+  st.map_points = map_.size();
+
+  if (o_.keep_dense_points) {
+    const std::size_t stride = static_cast<std::size_t>(o_.dense_stride);
+    out.dense.p_world.reserve(pts.size() / stride + 1);
+    for (std::size_t i = 0; i < pts.size(); i += stride) {
+      out.dense.p_world.push_back((R_wl * pts[i] + t_wl).cast<float>());
+      out.dense.intensity.push_back(intens[i]);
+      out.dense.time_s.push_back(toSeconds(t_origin_) + times[i]);
+    }
+  }
+
+  // --- IMU-rate poses: spread the update's correction linearly over the interval so the dense
+  // trajectory is continuous at both ends.
+  const Pose T_post = x_.T_world_imu();
+  const Pose dT = T_post * T_prior.inverse();
+  const double span = std::max(1e-12, t_max - t_start);
+  for (const auto& [t, T] : poses) {
+    const double alpha = std::clamp((t - t_start) / span, 0.0, 1.0);
+    out.imu_poses.push_back({t_origin_ + fromSeconds(t), interpolatePose(Pose::Identity(), dT, alpha) * T});
+  }
+  out.has_pose = true;
+  out.T_world_imu = {st.end_time, T_post};
+  have_prev_scan_ = true;
+  st.time_ms = elapsedMs(wall0);
+  st.cpu_ms = cpuMs() - cpu0;
+  report_.total_time_s += st.time_ms * 1e-3;
+  report_.total_cpu_s += st.cpu_ms * 1e-3;
+  return out;
+}
+
+void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st) {
+  const int N = dim_;
+  const std::size_t n = pts.size();
+  const NavState x_prior = x_;
+  const Eigen::MatrixXd P_inv = P_.ldlt().solve(Eigen::MatrixXd::Identity(N, N));
+  NavState xk = x_prior;
+
+  std::vector<Plane> planes(n);
+  std::vector<char> has_plane(n, 0);
+  bool searched = false;
+  Vec3 last_search_t = Vec3::Zero();
+  Mat3 last_search_R = Mat3::Identity();
+  const double sigma2 = o_.point_sigma_m * o_.point_sigma_m;
+  Eigen::MatrixXd A(N, N);
+  Eigen::Matrix<double, 6, 6> M6 = Eigen::Matrix<double, 6, 6>::Zero();
+  Mat3 Mn = Mat3::Zero();
+  std::size_t matched = 0;
+  const int hcols = o_.estimate_extrinsic ? 12 : 6;
+
+  for (int it = 0; it < o_.max_iterations; ++it) {
+    const Mat3 R_wl = xk.R * xk.R_il;
+    const Vec3 t_wl = xk.R * xk.t_il + xk.p;
+    const double moved = (t_wl - last_search_t).norm() +
+                         logSO3(last_search_R.transpose() * R_wl).norm() * o_.max_range_m * 0.1;
+    if (!searched || moved > o_.research_trans_m) {
+      // kNN + plane fit per point (FAST-LIO eq. 12-13), in parallel; results per point keep it deterministic.
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 512), [&](const tbb::blocked_range<std::size_t>& r) {
+        std::vector<Neighbor> nb;
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+          const Vec3 pw = R_wl * pts[i] + t_wl;
+          map_.knn(pw, o_.knn, o_.plane_max_neighbor_m, nb);
+          has_plane[i] = 0;
+          if (static_cast<int>(nb.size()) < o_.knn) continue;
+          auto pl = fitPlane(nb, o_.plane_threshold_m, o_.plane_min_spread_m);
+          if (!pl) continue;
+          planes[i] = *pl;
+          has_plane[i] = 1;
+        }
+      });
+      searched = true;
+      last_search_t = t_wl;
+      last_search_R = R_wl;
+    }
+
+    // Residuals and Jacobians (FAST-LIO eq. 14): z = n^T (R (R_il p + t_il) + t) + d.
+    Eigen::Matrix<double, 12, 12> HtH = Eigen::Matrix<double, 12, 12>::Zero();
+    Eigen::Matrix<double, 12, 1> Htz = Eigen::Matrix<double, 12, 1>::Zero();
+    M6.setZero();
+    Mn.setZero();
+    matched = 0;
+    double sum_q = 0;
+    std::vector<Eigen::Matrix<double, 6, 1>> rows6;
+    rows6.reserve(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!has_plane[i]) continue;
+      const Vec3 q = xk.R_il * pts[i] + xk.t_il;
+      const Vec3 pw = xk.R * q + xk.p;
+      const double z = planes[i].signedDistance(pw);
+      const double range = pts[i].norm();
+      if (std::abs(z) > std::min(o_.max_residual_m, o_.residual_gate_factor * std::sqrt(range))) continue;
+      const Vec3& nw = planes[i].normal;
+      const Vec3 u = xk.R.transpose() * nw;
+      Eigen::Matrix<double, 12, 1> h = Eigen::Matrix<double, 12, 1>::Zero();
+      h.segment<3>(0) = q.cross(u);  // d z / d dtheta = -n^T R [q]x
+      h.segment<3>(3) = nw;
+      if (hcols == 12) {
+        const Vec3 u2 = xk.R_il.transpose() * u;
+        h.segment<3>(6) = pts[i].cross(u2);
+        h.segment<3>(9) = u;
+      }
+      HtH.noalias() += h * h.transpose();
+      Htz.noalias() += h * z;
+      rows6.push_back(h.head<6>());
+      sum_q += q.norm();
+      Mn.noalias() += nw * nw.transpose();
+      ++matched;
+    }
+    st.matched_points = matched;
+    if (static_cast<int>(matched) < o_.min_points_update) {
+      st.status = ScanStatus::kNoUpdate;
+      st.iterations = it;
+      x_ = xk;  // keep the prior (xk is still the prior when it == 0)
+      return;
+    }
+    // Degeneracy: J^T J with the rotation columns scaled by the mean lever arm (unitless).
+    const double qbar = std::max(1e-3, sum_q / static_cast<double>(matched));
+    for (const auto& r6 : rows6) {
+      Eigen::Matrix<double, 6, 1> g = r6;
+      g.head<3>() /= qbar;
+      M6.noalias() += g * g.transpose();
+    }
+    M6 /= static_cast<double>(matched);
+    Mn /= static_cast<double>(matched);
+
+    // Iterated update (FAST-LIO eq. 18), written as the Gauss-Newton step of the MAP cost:
+    // (H^T H / s^2 + J^T P^-1 J) dx = -(H^T z / s^2 + J^T P^-1 (x_k [-] x_prior)).
+    const Eigen::VectorXd dx0 = xk.boxminus(x_prior, N);
+    Eigen::MatrixXd J = Eigen::MatrixXd::Identity(N, N);
+    J.block<3, 3>(kRot, kRot) = rightJacobianInvSO3(dx0.segment<3>(kRot));
+    if (N == kFullDim) J.block<3, 3>(kExtRot, kExtRot) = rightJacobianInvSO3(dx0.segment<3>(kExtRot));
+    const Eigen::MatrixXd JtPinv = J.transpose() * P_inv;
+    A = JtPinv * J;
+    Eigen::VectorXd b = JtPinv * dx0;
+    // Measurement columns: rot/pos (0..5) and, if estimated, the extrinsic (18..23).
+    auto col = [&](int c) { return c < 6 ? c : kExtRot + (c - 6); };
+    for (int r = 0; r < hcols; ++r) {
+      b(col(r)) += Htz(r) / sigma2;
+      for (int c = 0; c < hcols; ++c) A(col(r), col(c)) += HtH(r, c) / sigma2;
+    }
+    const Eigen::VectorXd dx = -A.ldlt().solve(b);
+    xk = xk.boxplus(dx);
+    xk.g = xk.g.normalized() * o_.gravity_m_s2;
+    st.iterations = it + 1;
+    if (dx.segment<3>(kRot).norm() < o_.converge_rot_deg * kDegToRad &&
+        dx.segment<3>(kPos).norm() < o_.converge_trans_m) {
+      st.converged = true;
+      break;
+    }
+  }
+
+  // Posterior: P = (I - K H) P = A^-1.
+  x_ = xk;
+  Eigen::MatrixXd Pn = A.ldlt().solve(Eigen::MatrixXd::Identity(N, N));
+  P_ = 0.5 * (Pn + Pn.transpose());
+
+  // Residual RMS after the update, over the points matched in the last iteration.
+  double sum2 = 0;
+  std::size_t cnt = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!has_plane[i]) continue;
+    const Vec3 pw = x_.R * (x_.R_il * pts[i] + x_.t_il) + x_.p;
+    const double z = planes[i].signedDistance(pw);
+    if (std::abs(z) > std::min(o_.max_residual_m, o_.residual_gate_factor * std::sqrt(pts[i].norm()))) continue;
+    sum2 += z * z;
+    ++cnt;
+  }
+  st.residual_rms_m = cnt ? std::sqrt(sum2 / static_cast<double>(cnt)) : 0.0;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es6(M6);
+  Eigen::SelfAdjointEigenSolver<Mat3> es3(Mn);
+  for (int i = 0; i < 6; ++i) st.info_eigenvalues[static_cast<std::size_t>(i)] = es6.eigenvalues()(i);
+  for (int i = 0; i < 3; ++i) st.normal_eigenvalues[static_cast<std::size_t>(i)] = es3.eigenvalues()(i);
+  st.degenerate = es6.eigenvalues()(0) < o_.degeneracy_min_eig;
+}
+
+OdometryResult runOdometry(const std::vector<LidarScan>& scans, const std::vector<ImuSample>& imu,
+                           const Pose& T_imu_lidar, const LioOptions& options,
+                           const ProgressCallback& progress) {
+  LidarInertialOdometry lio(options, T_imu_lidar);
+  for (const auto& s : imu) lio.addImu(s);
+  OdometryResult res;
+  std::vector<StampedPose> imu_poses, lidar_poses;
+  for (std::size_t i = 0; i < scans.size(); ++i) {
+    ScanOutput out = lio.processScan(scans[i], i);
+    res.scans.push_back(out.stats);
+    if (out.has_pose) {
+      for (const auto& p : out.imu_poses)
+        if (imu_poses.empty() || p.t > imu_poses.back().t) imu_poses.push_back(p);
+      if (lidar_poses.empty() || out.T_world_imu.t > lidar_poses.back().t) lidar_poses.push_back(out.T_world_imu);
+      auto& d = res.dense;
+      d.p_world.insert(d.p_world.end(), out.dense.p_world.begin(), out.dense.p_world.end());
+      d.intensity.insert(d.intensity.end(), out.dense.intensity.begin(), out.dense.intensity.end());
+      d.time_s.insert(d.time_s.end(), out.dense.time_s.begin(), out.dense.time_s.end());
+      res.dense_scan.insert(res.dense_scan.end(), out.dense.p_world.size(), static_cast<std::uint32_t>(i));
+    }
+    if (progress) progress(i + 1, scans.size());
+  }
+  res.imu_trajectory = Trajectory(std::move(imu_poses));
+  res.lidar_trajectory = Trajectory(std::move(lidar_poses));
+  res.report = lio.report();
+  if (!res.lidar_trajectory.empty())
+    res.report.data_duration_s = toSeconds(res.lidar_trajectory.endTime() - res.lidar_trajectory.startTime());
+  if (res.report.skipped_before_imu)
+    res.report.warnings.push_back(std::to_string(res.report.skipped_before_imu) +
+                                  " scan(s) before the IMU data (or its initialisation window) skipped");
+  if (res.report.skipped_after_imu)
+    res.report.warnings.push_back(std::to_string(res.report.skipped_after_imu) + " scan(s) after the IMU data skipped");
+  if (res.report.imu_gaps)
+    res.report.warnings.push_back(std::to_string(res.report.imu_gaps) + " IMU gap(s), longest " +
+                                  std::to_string(res.report.max_imu_gap_s) + " s, bridged with bounded steps");
+  if (res.report.scans_degenerate)
+    res.report.warnings.push_back(std::to_string(res.report.scans_degenerate) + " ill-conditioned update(s)");
+  if (res.report.scans_no_update)
+    res.report.warnings.push_back(std::to_string(res.report.scans_no_update) + " scan(s) with too few matches (IMU only)");
+  return res;
+}
+
+}  // namespace crackscan::lio

@@ -1,0 +1,152 @@
+#pragma once
+// LiDAR-inertial odometry: FAST-LIO2's method (Xu et al. 2022), implemented from the papers.
+// Per scan: forward IMU propagation, backward propagation (per-point motion compensation to the
+// scan end), iterated error-state Kalman update with point-to-plane residuals against an
+// incremental voxel map, map insertion. World frame = the first IMU frame.
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/pose.h"
+#include "core/progress.h"
+#include "core/sensor_data.h"
+#include "lio/options.h"
+#include "lio/state.h"
+#include "lio/voxel_map.h"
+
+namespace crackscan::lio {
+
+enum class ScanStatus {
+  kUpdated,        ///< iterated update applied
+  kMapInit,        ///< first scan: inserted into the empty map with the propagated pose
+  kNoUpdate,       ///< too few valid residuals: IMU-only pose (flagged)
+  kSkippedBeforeImu,  ///< scan starts before the first IMU sample
+  kSkippedAfterImu,   ///< scan ends after the last IMU sample
+  kSkippedOutOfOrder, ///< scan end not after the previous scan end
+  kSkippedEmpty,      ///< no point left after the range filter
+};
+const char* toString(ScanStatus s);
+
+/// Per-scan statistics (written as CSV/JSON by writeScanStats).
+struct ScanStats {
+  std::size_t index = 0;       ///< scan index in the input
+  TimeNs stamp = 0;            ///< header stamp
+  TimeNs end_time = 0;         ///< time of the estimated pose (last point)
+  ScanStatus status = ScanStatus::kUpdated;
+  std::size_t raw_points = 0;
+  std::size_t range_points = 0;   ///< after blind / max range / stride
+  std::size_t update_points = 0;  ///< after downsampling
+  std::size_t matched_points = 0; ///< valid plane and within the residual gate (last iteration)
+  int iterations = 0;
+  bool converged = false;
+  double residual_rms_m = 0;      ///< [m] of the matched residuals after the update
+  double time_ms = 0;             ///< [ms] processing wall time
+  double cpu_ms = 0;              ///< [ms] process CPU time (all threads) while processing
+  std::array<double, 6> info_eigenvalues{};  ///< of the normalised J^T J (rot/mean range, trans), ascending
+  std::array<double, 3> normal_eigenvalues{};///< of mean(n n^T): translation observability, ascending
+  bool degenerate = false;        ///< smallest normalised eigenvalue < degeneracy_min_eig
+  std::size_t imu_samples = 0;    ///< IMU samples propagated through for this scan
+  bool imu_gap = false;           ///< an IMU step > imu_gap_s was bridged
+  double max_imu_step_s = 0;      ///< [s]
+  bool has_point_times = true;    ///< false: no per-point time, no motion compensation
+  std::size_t map_points = 0;     ///< map size after insertion
+};
+
+/// Undistorted points of one scan in the world frame (for the dense map).
+struct DensePoints {
+  std::vector<Eigen::Vector3f> p_world;
+  std::vector<float> intensity;
+  std::vector<double> time_s;  ///< absolute point time [s]
+};
+
+struct ScanOutput {
+  ScanStats stats;
+  bool has_pose = false;                ///< false for skipped scans
+  StampedPose T_world_imu;              ///< at stats.end_time (posterior)
+  std::vector<StampedPose> imu_poses;   ///< IMU-rate poses in (previous end, end], corrected
+  DensePoints dense;
+};
+
+/// Counts and warnings over a whole run.
+struct RunReport {
+  ImuInitResult init;
+  std::size_t scans_in = 0, scans_updated = 0, scans_degenerate = 0, scans_no_update = 0;
+  std::size_t skipped_before_imu = 0, skipped_after_imu = 0, skipped_out_of_order = 0, skipped_empty = 0;
+  std::size_t imu_gaps = 0;
+  double max_imu_gap_s = 0;
+  std::size_t imu_out_of_order = 0;
+  std::size_t scans_without_point_times = 0;
+  std::vector<std::string> warnings;
+  double total_time_s = 0;       ///< [s] processing wall time
+  double total_cpu_s = 0;        ///< [s] process CPU time (all threads)
+  double data_duration_s = 0;    ///< [s] covered by the processed scans
+};
+
+class LidarInertialOdometry {
+ public:
+  /// Throws std::invalid_argument for bad options (names the field).
+  LidarInertialOdometry(const LioOptions& options, const Pose& T_imu_lidar);
+
+  /// IMU samples must arrive in time order; older or duplicate ones are dropped and counted.
+  void addImu(const ImuSample& sample);
+  /// Processes a scan. The IMU samples up to the scan's last point time must have been added
+  /// (otherwise kSkippedAfterImu). Scans must come in time order.
+  ScanOutput processScan(const LidarScan& scan, std::size_t index = 0);
+
+  bool initialized() const { return initialized_; }
+  const NavState& state() const { return x_; }
+  const Eigen::MatrixXd& covariance() const { return P_; }
+  const VoxelMap& map() const { return map_; }
+  const RunReport& report() const { return report_; }
+  const LioOptions& options() const { return o_; }
+
+ private:
+  struct Segment {  // constant-input piece of the forward propagation (for undistortion)
+    double t0;      // [s] relative to t_origin_
+    Mat3 R;
+    Vec3 p, v, a_world, w;
+  };
+  bool initialize();
+  void propagateTo(double t, ScanStats& stats, std::vector<Segment>* segs,
+                   std::vector<std::pair<double, Pose>>* poses);
+  void update(const std::vector<Vec3>& pts_lidar, ScanStats& stats);
+  double rel(TimeNs t) const { return toSeconds(t - t_origin_); }
+
+  LioOptions o_;
+  Pose T_imu_lidar_init_;
+  std::vector<ImuSample> imu_;
+  std::size_t imu_cursor_ = 0;  // last sample with t <= t_state_
+  std::size_t last_gap_counted_ = static_cast<std::size_t>(-1);
+  bool initialized_ = false;
+  bool init_failed_ = false;
+  TimeNs t_origin_ = 0;
+  double t_state_ = 0;    // [s] time of x_
+  double acc_scale_ = 1.0;
+  int dim_ = kBaseDim;
+  NavState x_;
+  Eigen::MatrixXd P_;
+  VoxelMap map_;
+  RunReport report_;
+  bool have_prev_scan_ = false;
+  double prev_end_ = 0;
+};
+
+/// Everything a run produces (the CLI writes it through lio/outputs.h).
+struct OdometryResult {
+  std::vector<ScanStats> scans;
+  Trajectory imu_trajectory;    ///< T_world_imu at IMU rate
+  Trajectory lidar_trajectory;  ///< T_world_imu at every scan end
+  DensePoints dense;            ///< every undistorted point (options.keep_dense_points)
+  std::vector<std::uint32_t> dense_scan;  ///< scan index of each dense point
+  RunReport report;
+};
+
+/// Offline run over a whole recording (IMU first, then the scans in order).
+OdometryResult runOdometry(const std::vector<LidarScan>& scans, const std::vector<ImuSample>& imu,
+                           const Pose& T_imu_lidar, const LioOptions& options,
+                           const ProgressCallback& progress = {});
+
+}  // namespace crackscan::lio

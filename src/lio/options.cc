@@ -1,0 +1,106 @@
+#include "lio/options.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <stdexcept>
+
+namespace crackscan::lio {
+namespace {
+
+void require(bool ok, const char* field, const char* what) {
+  if (!ok) throw std::invalid_argument(std::string("LioOptions.") + field + ": " + what);
+}
+
+// One list of the fields so the YAML reader cannot miss one.
+#define CRACKSCAN_LIO_FIELDS(X)                                                              \
+  X(blind_m) X(max_range_m) X(point_stride) X(scan_voxel_m) X(max_update_points)           \
+  X(map_voxel_m) X(map_cell_m) X(map_voxel_average) X(knn) X(plane_threshold_m) X(plane_max_neighbor_m) X(plane_min_spread_m)         \
+  X(residual_gate_factor) X(max_residual_m) X(point_sigma_m) X(max_iterations)             \
+  X(converge_rot_deg) X(converge_trans_m) X(research_trans_m) X(min_points_update)         \
+  X(gyro_noise) X(acc_noise) X(gyro_bias_walk) X(acc_bias_walk) X(init_duration_s)         \
+  X(init_min_samples) X(gravity_m_s2) X(normalize_acc) X(detect_acc_in_g)                  \
+  X(init_static_gyro_rad_s) X(init_velocity_sigma) X(init_gyro_bias_sigma)                 \
+  X(init_acc_bias_sigma) X(init_gravity_sigma) X(imu_gap_s) X(max_step_s)                  \
+  X(degeneracy_min_eig) X(estimate_extrinsic) X(extrinsic_rot_sigma_deg)                   \
+  X(extrinsic_trans_sigma_m) X(keep_dense_points) X(dense_stride)
+
+}  // namespace
+
+void LioOptions::Check() const {
+  require(blind_m >= 0, "blind_m", "must be >= 0 [m]");
+  require(max_range_m > blind_m, "max_range_m", "must be > blind_m [m]");
+  require(point_stride >= 1, "point_stride", "must be >= 1");
+  require(scan_voxel_m >= 0, "scan_voxel_m", "must be >= 0 [m] (0 = no downsampling)");
+  require(max_update_points >= 0, "max_update_points", "must be >= 0");
+  require(map_voxel_m > 0, "map_voxel_m", "must be > 0 [m]");
+  require(map_cell_m >= map_voxel_m, "map_cell_m", "must be >= map_voxel_m [m]");
+  require(map_voxel_average >= 1 && map_voxel_average <= 65535, "map_voxel_average", "must be in [1, 65535]");
+  require(knn >= 3 && knn <= 32, "knn", "must be in [3, 32]");
+  require(plane_threshold_m > 0, "plane_threshold_m", "must be > 0 [m]");
+  require(plane_max_neighbor_m > 0, "plane_max_neighbor_m", "must be > 0 [m]");
+  require(plane_min_spread_m >= 0, "plane_min_spread_m", "must be >= 0 [m]");
+  require(residual_gate_factor > 0, "residual_gate_factor", "must be > 0");
+  require(max_residual_m > 0, "max_residual_m", "must be > 0 [m]");
+  require(point_sigma_m > 0, "point_sigma_m", "must be > 0 [m]");
+  require(max_iterations >= 1, "max_iterations", "must be >= 1");
+  require(converge_rot_deg > 0, "converge_rot_deg", "must be > 0 [deg]");
+  require(converge_trans_m > 0, "converge_trans_m", "must be > 0 [m]");
+  require(research_trans_m >= 0, "research_trans_m", "must be >= 0 [m]");
+  require(min_points_update >= 6, "min_points_update", "must be >= 6 (pose has 6 dof)");
+  require(gyro_noise > 0, "gyro_noise", "must be > 0 [rad/s/sqrt(Hz)]");
+  require(acc_noise > 0, "acc_noise", "must be > 0 [m/s^2/sqrt(Hz)]");
+  require(gyro_bias_walk >= 0, "gyro_bias_walk", "must be >= 0");
+  require(acc_bias_walk >= 0, "acc_bias_walk", "must be >= 0");
+  require(init_duration_s > 0, "init_duration_s", "must be > 0 [s]");
+  require(init_min_samples >= 1, "init_min_samples", "must be >= 1");
+  require(gravity_m_s2 > 1 && gravity_m_s2 < 20, "gravity_m_s2", "must be in (1, 20) [m/s^2]");
+  require(init_static_gyro_rad_s > 0, "init_static_gyro_rad_s", "must be > 0 [rad/s]");
+  require(init_velocity_sigma > 0, "init_velocity_sigma", "must be > 0 [m/s]");
+  require(init_gyro_bias_sigma > 0, "init_gyro_bias_sigma", "must be > 0 [rad/s]");
+  require(init_acc_bias_sigma > 0, "init_acc_bias_sigma", "must be > 0 [m/s^2]");
+  require(init_gravity_sigma > 0, "init_gravity_sigma", "must be > 0 [m/s^2]");
+  require(imu_gap_s > 0, "imu_gap_s", "must be > 0 [s]");
+  require(max_step_s > 0 && max_step_s <= imu_gap_s, "max_step_s", "must be in (0, imu_gap_s] [s]");
+  require(degeneracy_min_eig >= 0, "degeneracy_min_eig", "must be >= 0");
+  require(extrinsic_rot_sigma_deg > 0, "extrinsic_rot_sigma_deg", "must be > 0 [deg]");
+  require(extrinsic_trans_sigma_m > 0, "extrinsic_trans_sigma_m", "must be > 0 [m]");
+  require(dense_stride >= 1, "dense_stride", "must be >= 1");
+}
+
+LioOptions loadLioOptions(const std::string& path, const LioOptions& base) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const std::exception& e) {
+    throw std::runtime_error("loadLioOptions: cannot read " + path + ": " + e.what());
+  }
+  LioOptions o = base;
+  if (!root || root.IsNull()) return o;
+  // An "odometry:" section is accepted so one pipeline YAML can hold every stage.
+  if (root["odometry"]) root = root["odometry"];
+  if (!root.IsMap()) throw std::runtime_error("loadLioOptions: " + path + ": expected a map of options");
+  for (const auto& kv : root) {
+    const std::string key = kv.first.as<std::string>();
+    bool known = false;
+    try {
+#define CRACKSCAN_READ(f)                          \
+  if (key == #f) {                                 \
+    o.f = kv.second.as<decltype(o.f)>();           \
+    known = true;                                  \
+  }
+      CRACKSCAN_LIO_FIELDS(CRACKSCAN_READ)
+#undef CRACKSCAN_READ
+    } catch (const YAML::Exception& e) {
+      throw std::runtime_error("loadLioOptions: " + path + ": bad value for '" + key + "': " + e.what());
+    }
+    if (!known) throw std::runtime_error("loadLioOptions: " + path + ": unknown key '" + key + "'");
+  }
+  try {
+    o.Check();
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error("loadLioOptions: " + path + ": " + e.what());
+  }
+  return o;
+}
+
+}  // namespace crackscan::lio

@@ -1,0 +1,130 @@
+#include "lio/outputs.h"
+
+#include <iomanip>
+#include <sstream>
+#include <stdexcept>
+
+#include "core/atomic_file.h"
+#include "io/pcd.h"
+#include "io/ply.h"
+#include "io/tum.h"
+
+namespace crackscan::lio {
+
+void writeScanStatsCsv(const std::string& path, const std::vector<ScanStats>& scans) {
+  writeFileAtomically(path, [&](std::ostream& os) {
+    os << "index,stamp_s,end_time_s,status,raw_points,range_points,update_points,matched_points,iterations,"
+          "converged,residual_rms_m,time_ms,cpu_ms,eig0,eig1,eig2,eig3,eig4,eig5,normal_eig0,normal_eig1,"
+          "normal_eig2,degenerate,imu_samples,imu_gap,max_imu_step_s,has_point_times,map_points\n";
+    os << std::setprecision(12);
+    for (const auto& s : scans) {
+      os << s.index << ',' << toSeconds(s.stamp) << ',' << toSeconds(s.end_time) << ',' << toString(s.status) << ','
+         << s.raw_points << ',' << s.range_points << ',' << s.update_points << ',' << s.matched_points << ','
+         << s.iterations << ',' << int(s.converged) << ',' << s.residual_rms_m << ',' << s.time_ms << ','
+         << s.cpu_ms;
+      for (double e : s.info_eigenvalues) os << ',' << e;
+      for (double e : s.normal_eigenvalues) os << ',' << e;
+      os << ',' << int(s.degenerate) << ',' << s.imu_samples << ',' << int(s.imu_gap) << ',' << s.max_imu_step_s
+         << ',' << int(s.has_point_times) << ',' << s.map_points << '\n';
+    }
+  });
+}
+
+nlohmann::json toJson(const ScanStats& s) {
+  return {{"index", s.index},
+          {"stamp_s", toSeconds(s.stamp)},
+          {"end_time_s", toSeconds(s.end_time)},
+          {"status", toString(s.status)},
+          {"raw_points", s.raw_points},
+          {"range_points", s.range_points},
+          {"update_points", s.update_points},
+          {"matched_points", s.matched_points},
+          {"iterations", s.iterations},
+          {"converged", s.converged},
+          {"residual_rms_m", s.residual_rms_m},
+          {"time_ms", s.time_ms},
+          {"cpu_ms", s.cpu_ms},
+          {"info_eigenvalues", s.info_eigenvalues},
+          {"normal_eigenvalues", s.normal_eigenvalues},
+          {"degenerate", s.degenerate},
+          {"imu_samples", s.imu_samples},
+          {"imu_gap", s.imu_gap},
+          {"max_imu_step_s", s.max_imu_step_s},
+          {"has_point_times", s.has_point_times},
+          {"map_points", s.map_points}};
+}
+
+nlohmann::json toJson(const RunReport& r) {
+  const auto& i = r.init;
+  return {{"init",
+           {{"ok", i.ok},
+            {"samples", i.samples},
+            {"acc_scale", i.acc_scale},
+            {"acc_was_in_g", i.acc_was_in_g},
+            {"moving", i.moving},
+            {"mean_acc_norm", i.mean_acc_norm},
+            {"gravity", {i.gravity.x(), i.gravity.y(), i.gravity.z()}},
+            {"gyro_bias", {i.gyro_bias.x(), i.gyro_bias.y(), i.gyro_bias.z()}},
+            {"gyro_std", i.gyro_std},
+            {"acc_std", i.acc_std}}},
+          {"scans_in", r.scans_in},
+          {"scans_updated", r.scans_updated},
+          {"scans_degenerate", r.scans_degenerate},
+          {"scans_no_update", r.scans_no_update},
+          {"skipped_before_imu", r.skipped_before_imu},
+          {"skipped_after_imu", r.skipped_after_imu},
+          {"skipped_out_of_order", r.skipped_out_of_order},
+          {"skipped_empty", r.skipped_empty},
+          {"imu_gaps", r.imu_gaps},
+          {"max_imu_gap_s", r.max_imu_gap_s},
+          {"imu_out_of_order", r.imu_out_of_order},
+          {"scans_without_point_times", r.scans_without_point_times},
+          {"warnings", r.warnings},
+          {"total_time_s", r.total_time_s},
+          {"total_cpu_s", r.total_cpu_s},
+          {"data_duration_s", r.data_duration_s}};
+}
+
+void writeScanStatsJson(const std::string& path, const OdometryResult& result) {
+  nlohmann::json j;
+  j["summary"] = toJson(result.report);
+  j["scans"] = nlohmann::json::array();
+  for (const auto& s : result.scans) j["scans"].push_back(toJson(s));
+  writeFileAtomically(path, j.dump(1) + "\n");
+}
+
+io::PointCloud denseCloud(const OdometryResult& r) {
+  io::PointCloud c;
+  const auto& d = r.dense;
+  c.xyz = d.p_world;
+  c.setField("intensity", std::vector<double>(d.intensity.begin(), d.intensity.end()), io::ScalarType::kFloat32);
+  c.setField("time", d.time_s, io::ScalarType::kFloat64);
+  c.setField("scan", std::vector<double>(r.dense_scan.begin(), r.dense_scan.end()), io::ScalarType::kUInt32);
+  return c;
+}
+
+OutputFiles writeOdometryOutputs(const std::string& dir, const OdometryResult& result, const std::string& map_ext) {
+  if (map_ext != "pcd" && map_ext != "ply")
+    throw std::invalid_argument("writeOdometryOutputs: map format must be pcd or ply, got '" + map_ext + "'");
+  ensureDirectory(dir);
+  OutputFiles f;
+  f.trajectory_imu = dir + "/trajectory_imu.tum";
+  f.trajectory_lidar = dir + "/trajectory_lidar.tum";
+  f.stats_csv = dir + "/scans.csv";
+  f.stats_json = dir + "/scans.json";
+  io::writeTum(f.trajectory_imu, result.imu_trajectory);
+  io::writeTum(f.trajectory_lidar, result.lidar_trajectory);
+  writeScanStatsCsv(f.stats_csv, result.scans);
+  writeScanStatsJson(f.stats_json, result);
+  if (!result.dense.p_world.empty()) {
+    f.dense_map = dir + "/map_dense." + map_ext;
+    const io::PointCloud c = denseCloud(result);
+    if (map_ext == "pcd")
+      io::writePcd(f.dense_map, c, io::PcdFormat::kBinary);
+    else
+      io::writePly(f.dense_map, c, io::PlyFormat::kBinaryLittleEndian);
+  }
+  return f;
+}
+
+}  // namespace crackscan::lio

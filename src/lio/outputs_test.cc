@@ -1,0 +1,91 @@
+#include "lio/outputs.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <unistd.h>
+
+#include "io/pcd.h"
+#include "io/ply.h"
+#include "io/tum.h"
+#include "lio/options.h"
+#include "lio/synthetic.h"
+
+namespace crackscan::lio {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path tempDir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("crackscan_lio_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  return d;
+}
+
+TEST(Outputs, WritesTrajectoriesStatsAndDenseMap) {
+  synthetic::MotionSpec ms;
+  ms.duration_s = 1.6;
+  synthetic::RigSpec rig;
+  rig.azimuth_steps = 400;
+  std::mt19937_64 rng(11);
+  const synthetic::Motion motion(ms);
+  const auto imu = synthetic::simulateImu(motion, rig, rng);
+  const auto scans = synthetic::simulateSweeps(synthetic::roomScene(), motion, rig, rng);
+  LioOptions o;
+  o.scan_voxel_m = o.map_voxel_m = 0.1;
+  o.map_cell_m = 0.3;
+  o.plane_max_neighbor_m = 0.5;
+  o.plane_threshold_m = 0.1;
+  const OdometryResult res = runOdometry(scans, imu, rig.T_imu_lidar, o);
+  const fs::path dir = tempDir("outputs");
+  for (const std::string ext : {"pcd", "ply"}) {
+    const OutputFiles f = writeOdometryOutputs(dir.string(), res, ext);
+    const Trajectory ti = io::readTum(f.trajectory_imu), tl = io::readTum(f.trajectory_lidar);
+    EXPECT_EQ(ti.size(), res.imu_trajectory.size());
+    EXPECT_EQ(tl.size(), scans.size());
+    EXPECT_GT(ti.size(), 10 * tl.size());  // IMU rate vs scan rate
+    const io::PointCloud c = io::readCloud(f.dense_map);
+    ASSERT_EQ(c.size(), res.dense.p_world.size());
+    ASSERT_TRUE(c.has("intensity") && c.has("time") && c.has("scan"));
+    EXPECT_NEAR(c.field("time").front(), res.dense.time_s.front(), 1e-6);
+    EXPECT_EQ(c.field("scan").back(), static_cast<double>(scans.size() - 1));
+    std::ifstream csv(f.stats_csv);
+    std::string line;
+    std::size_t lines = 0;
+    while (std::getline(csv, line)) ++lines;
+    EXPECT_EQ(lines, scans.size() + 1);
+    std::ifstream js(f.stats_json);
+    const nlohmann::json j = nlohmann::json::parse(js);
+    EXPECT_EQ(j["scans"].size(), scans.size());
+    EXPECT_EQ(j["summary"]["scans_in"], scans.size());
+  }
+  EXPECT_THROW(writeOdometryOutputs(dir.string(), res, "xyz"), std::invalid_argument);
+  fs::remove_all(dir);
+}
+
+TEST(Options, YamlRoundTripAndUnknownKey) {
+  const fs::path dir = tempDir("options");
+  fs::create_directories(dir);
+  {
+    std::ofstream(dir / "ok.yaml") << "odometry:\n  map_voxel_m: 0.05\n  map_cell_m: 0.2\n  estimate_extrinsic: true\n";
+    std::ofstream(dir / "bad.yaml") << "map_voxl_m: 0.05\n";
+    std::ofstream(dir / "invalid.yaml") << "blind_m: -1\n";
+  }
+  const LioOptions o = loadLioOptions((dir / "ok.yaml").string());
+  EXPECT_DOUBLE_EQ(o.map_voxel_m, 0.05);
+  EXPECT_TRUE(o.estimate_extrinsic);
+  try {
+    loadLioOptions((dir / "bad.yaml").string());
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("map_voxl_m"), std::string::npos);
+  }
+  EXPECT_THROW(loadLioOptions((dir / "invalid.yaml").string()), std::runtime_error);
+  EXPECT_THROW(loadLioOptions((dir / "missing.yaml").string()), std::runtime_error);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace crackscan::lio

@@ -1,0 +1,26 @@
+#pragma once
+// Plane fit of the point-to-plane measurement (FAST-LIO eq. 12-13: n^T (p - q) = 0 from the
+// k nearest map points).
+#include <optional>
+#include <vector>
+
+#include "core/pose.h"
+#include "lio/voxel_map.h"
+
+namespace crackscan::lio {
+
+struct Plane {
+  Vec3 normal = Vec3::UnitZ();  ///< unit
+  double d = 0;                 ///< [m] plane: normal . x + d = 0
+  double max_abs_dist = 0;      ///< [m] largest neighbour distance to the plane
+  double signedDistance(const Vec3& p) const { return normal.dot(p) + d; }
+};
+
+/// Least-squares (PCA) plane through `points`. Valid only when there are >= 3 points, every
+/// point lies within `threshold` [m] of the plane, and the points span two dimensions: the
+/// standard deviation along the second principal axis is >= `min_spread` [m] and >= 2x the
+/// thickness. (Neighbours taken from one LiDAR ring are collinear; their "plane" normal is noise.)
+std::optional<Plane> fitPlane(const std::vector<Vec3>& points, double threshold, double min_spread = 0.0);
+std::optional<Plane> fitPlane(const std::vector<Neighbor>& neighbors, double threshold, double min_spread = 0.0);
+
+}  // namespace crackscan::lio
