@@ -1,6 +1,128 @@
+// `crackscan simulate` and `crackscan demo`: parse options, run sim::simulate, print the summary.
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
 #include "app/commands.h"
+#include "core/atomic_file.h"
+#include "core/progress.h"
+#include "sim/scene_spec.h"
+#include "sim/simulator.h"
 
 namespace crackscan::app {
-void addSimulateCommand(CLI::App& app) { app.add_subcommand("simulate", "(not implemented yet)"); }
-void addDemoCommand(CLI::App& app) { app.add_subcommand("demo", "(not implemented yet)"); }
+namespace {
+
+nlohmann::json toJson(const sim::SimulationSummary& s) {
+  return {{"scene", s.scene},
+          {"recording", s.recording_path},
+          {"files", s.files},
+          {"images", s.images},
+          {"image_size", {s.image_width, s.image_height}},
+          {"scans", s.scans},
+          {"imu_samples", s.imu_samples},
+          {"lidar_points", s.lidar_points},
+          {"cracks", s.cracks},
+          {"stations", s.stations},
+          {"mask_pixels", s.mask_pixels},
+          {"duration_s", s.duration_s},
+          {"camera_rays", s.camera_rays},
+          {"rays_per_second", s.rays_per_second},
+          {"supersampled_fraction", s.supersampled_fraction},
+          {"render_seconds", s.render_seconds},
+          {"lidar_seconds", s.lidar_seconds},
+          {"total_seconds", s.total_seconds},
+          {"recording_bytes", s.recording_bytes},
+          {"total_bytes", s.total_bytes}};
+}
+
+std::string mib(std::uint64_t b) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.1f MiB", b / (1024.0 * 1024.0));
+  return buf;
+}
+
+void printSummary(const sim::SimulationSummary& s, bool json, const std::string& out_dir) {
+  const nlohmann::json j = toJson(s);
+  writeFileAtomically((std::filesystem::path(out_dir) / "summary.json").string(), j.dump(2) + "\n");
+  if (json) {
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  std::cout << "scene " << s.scene << ": " << s.duration_s << " s simulated in " << s.total_seconds << " s\n"
+            << "  recording   " << s.recording_path << " (" << mib(s.recording_bytes) << ")\n"
+            << "  images      " << s.images << " (" << s.image_width << "x" << s.image_height << "), "
+            << s.mask_pixels << " crack-mask pixels\n"
+            << "  lidar       " << s.scans << " sweeps, " << s.lidar_points << " points (" << s.lidar_seconds
+            << " s)\n"
+            << "  imu         " << s.imu_samples << " samples\n"
+            << "  cracks      " << s.cracks << ", reference stations " << s.stations << "\n"
+            << "  renderer    " << s.camera_rays << " rays in " << s.render_seconds << " s = "
+            << static_cast<std::uint64_t>(s.rays_per_second) << " rays/s (supersampled pixels "
+            << 100.0 * s.supersampled_fraction << " %)\n"
+            << "  output      " << out_dir << " (" << mib(s.total_bytes) << " in all)\n";
+  for (const auto& f : s.files) std::cout << "    " << f << "\n";
+}
+
+struct SimArgs {
+  std::string scene_file, preset, out;
+  std::uint64_t seed = 1;
+  std::string format = "bag";
+  double duration = 0, image_scale = 0;
+  bool json = false, compressed = false, no_masks = false;
+};
+
+sim::SimulationSummary run(const sim::SceneSpec& spec, const SimArgs& a) {
+  sim::SimulateOptions o;
+  o.out_dir = a.out;
+  o.seed = a.seed;
+  o.format = a.format == "folder" ? sim::SimulateOptions::Format::kFolder : sim::SimulateOptions::Format::kBag;
+  o.compress_images = a.compressed;
+  o.duration_s = a.duration;
+  o.image_scale = a.image_scale;
+  o.write_masks = !a.no_masks;
+  auto bar = std::make_shared<ProgressBar>("simulate " + spec.name);
+  o.progress = bar->callback();
+  if (!a.json) spdlog::info("simulating '{}' into {}", spec.name, a.out);  // keep --json stdout pure
+  auto s = sim::simulate(spec, o);
+  bar->finish();
+  return s;
+}
+
+}  // namespace
+
+void addSimulateCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand("simulate", "Simulate a handheld recording of a scene, with ground truth");
+  static SimArgs a;
+  auto* scene = cmd->add_option("--scene", a.scene_file, "scene YAML (docs/scene-format.md)")->check(CLI::ExistingFile);
+  auto* preset = cmd->add_option("--preset", a.preset, "preset name under configs/scenes (walkway-slab, block, demo)");
+  scene->excludes(preset);
+  cmd->add_option("--out", a.out, "output directory")->required();
+  cmd->add_option("--seed", a.seed, "sensor-noise seed")->capture_default_str();
+  cmd->add_option("--format", a.format, "recording format")->check(CLI::IsMember({"bag", "folder"}))->capture_default_str();
+  cmd->add_option("--duration", a.duration, "simulate only the first S seconds [s]")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--image-scale", a.image_scale, "render at this fraction of the full resolution")
+      ->check(CLI::Range(0.01, 1.0));
+  cmd->add_flag("--compressed", a.compressed, "bag images as sensor_msgs/CompressedImage (jpeg)");
+  cmd->add_flag("--no-masks", a.no_masks, "do not write the crack masks");
+  cmd->add_flag("--json", a.json, "print the summary as JSON");
+  cmd->callback([] {
+    if (a.scene_file.empty() && a.preset.empty()) throw CLI::ValidationError("simulate", "give --scene FILE or --preset NAME");
+    const sim::SceneSpec spec = a.scene_file.empty() ? sim::presetScene(a.preset) : sim::loadSceneSpec(a.scene_file);
+    printSummary(run(spec, a), a.json, a.out);
+  });
+}
+
+void addDemoCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand("demo", "Simulate the short demo scene (configs/scenes/demo.yaml)");
+  static SimArgs a;
+  a.out = "crackscan-demo";
+  cmd->add_option("--out", a.out, "output directory")->capture_default_str();
+  cmd->add_option("--seed", a.seed, "sensor-noise seed")->capture_default_str();
+  cmd->add_flag("--json", a.json, "print the summary as JSON");
+  cmd->callback([] { printSummary(run(sim::presetScene("demo"), a), a.json, a.out); });
+}
+
 }  // namespace crackscan::app

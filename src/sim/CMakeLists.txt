@@ -1,2 +1,30 @@
-# sim: handheld-rig simulator with ground truth.
-crackscan_add_library(crackscan_sim SOURCES sim_placeholder.cc DEPS crackscan_core crackscan_io)
+# sim: handheld-rig simulator with ground truth (scene/camera part + motion part).
+set(CRACKSCAN_SIM_SOURCES scene_spec.cc scene.cc render.cc ground_truth.cc simulator.cc)
+foreach(f trajectory.cc imu_sim.cc lidar_sim.cc)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${f})
+    list(APPEND CRACKSCAN_SIM_SOURCES ${f})
+  endif()
+endforeach()
+crackscan_add_library(crackscan_sim SOURCES ${CRACKSCAN_SIM_SOURCES}
+  DEPS crackscan_core crackscan_io opencv_imgproc opencv_imgcodecs TBB::tbb nlohmann_json::nlohmann_json)
+# Presets: the source tree's configs/ and the installed copy; $CRACKSCAN_CONFIG_DIR overrides both.
+target_compile_definitions(crackscan_sim PRIVATE
+  CRACKSCAN_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs"
+  CRACKSCAN_INSTALL_CONFIG_DIR="${CMAKE_INSTALL_PREFIX}/share/crackscan/configs")
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/configs/ DESTINATION share/crackscan/configs)
+
+crackscan_add_test(sim_test SOURCES scene_test.cc render_test.cc DEPS crackscan_sim)
+if(CRACKSCAN_BUILD_BENCHMARKS)
+  # Renderer rays/s, `demo` seconds, 10 s of walkway-slab at full resolution, bag MB per minute.
+  add_executable(simulate_bench simulate_bench.cc)
+  target_link_libraries(simulate_bench PRIVATE crackscan_sim TBB::tbb)
+  crackscan_set_warnings(simulate_bench)
+endif()
+
+# motion part (trajectory, IMU, LiDAR): tests and benchmark
+crackscan_add_test(motion_test SOURCES motion_test.cc DEPS crackscan_sim TBB::tbb)
+if(CRACKSCAN_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/lidar_bench.cc)
+  add_executable(lidar_bench lidar_bench.cc)
+  target_link_libraries(lidar_bench PRIVATE crackscan_sim TBB::tbb)
+  crackscan_set_warnings(lidar_bench)
+endif()

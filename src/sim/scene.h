@@ -25,8 +25,11 @@ struct SurfaceHit {
   Vec3 p_world;          ///< [m]
   Vec3 n_world;          ///< unit outward normal
   int primitive = -1;    ///< index into SceneSpec::primitives
-  int face = -1;         ///< face index for boxes (0..5), 0 otherwise
+  int face = -1;         ///< box 0..5 (+x -x +y -y +z -z), plane 0, cylinder 0 side / 1 top / 2 bottom
 };
+
+/// What lies at a surface point besides the material.
+enum class MarkingKind { kNone, kCrack, kJoint, kPen, kShadow, kMarker };
 
 /// What a surface point looks like; used by the camera renderer and by LiDAR intensity.
 struct Appearance {
@@ -34,6 +37,8 @@ struct Appearance {
   double lidar_reflectivity = 0.3;        ///< [0,1] -> intensity 0..255 (markers are retro-reflective)
   bool is_crack = false;                  ///< point lies inside a true crack footprint
   bool is_concrete = true;                ///< false for clutter
+  MarkingKind marking = MarkingKind::kNone;  ///< strongest marking at the point
+  int crack_id = -1;                      ///< crack index when is_crack
 };
 
 /// Handheld-rig sensor settings (defaults: paper-rig, see configs/rigs/paper-rig.yaml).
@@ -45,6 +50,9 @@ struct RigSpec {
   double motion_blur = 0.0;            ///< 0 = off, 1 = exposure-time smear from the motion
   double exposure_time_s = 0.002;      ///< [s]
   int supersampling = 4;               ///< rays per pixel side (4 -> 16 rays/px)
+  /// Supersample only pixels near a crack, marking, marker or silhouette (others: 1 ray, the
+  /// grain is far coarser than a pixel). Off = every pixel gets supersampling^2 rays.
+  bool adaptive_supersampling = true;
   double image_scale = 1.0;            ///< render at a fraction of the full resolution (demo)
   // LiDAR: Hesai XT32M2X
   int lidar_channels = 32;
@@ -78,9 +86,23 @@ struct TrajectorySpec {
   Vec3 look_at = Vec3::Zero();     ///< [m] the camera aims at this point (plus tremor)
 };
 
-// Geometry and materials: owned by the scene part (see scene.cc); declared here so the motion
+// Geometry and materials: owned by the scene part (sim/scene_spec.h); declared here so the motion
 // part compiles against a complete type.
 struct SceneSpec;
+
+/// A crack after draping onto its host surface: dense polyline (about 1 mm steps) on the surface.
+struct CrackGeometry {
+  int id = 0;                      ///< index into SceneSpec::cracks
+  std::string name;
+  int host = 0;                    ///< primitive index
+  std::vector<Vec3> points;        ///< [m] world, on the surface
+  std::vector<Vec3> normals;       ///< outward surface normal at each point
+  std::vector<double> width_mm;    ///< true width at each point
+  std::vector<double> depth_mm;
+  std::vector<double> arc_mm;      ///< arc length from the first point
+  double length_mm() const { return arc_mm.empty() ? 0.0 : arc_mm.back(); }
+};
+
 
 class Scene {
  public:
@@ -92,9 +114,21 @@ class Scene {
   const RigSpec& rig() const;
   const TrajectorySpec& trajectory() const;
 
+  /// Draped cracks (ground truth geometry), in SceneSpec::cracks order.
+  const std::vector<CrackGeometry>& cracks() const;
+  /// True when a crack, marking or marker lies within `radius` [m] of the hit point (footprint).
+  bool featureNear(const SurfaceHit& hit, double radius) const;
+  /// Distance [m] from p to crack `id`'s centre line, minus its local half-width (<= 0: inside).
+  /// Brute force over the polyline (an independent check of the grid lookup, for tests).
+  double signedDistanceToCrack(const Vec3& p, int id) const;
+  /// Closest point on primitive `i`'s surface to p (cracks are draped with it).
+  Vec3 closestSurfacePoint(int primitive, const Vec3& p, int* face = nullptr) const;
+
+  struct Impl;
+
  private:
   std::shared_ptr<const SceneSpec> spec_;
-  // acceleration structures may be added by the scene part
+  std::shared_ptr<const Impl> impl_;  // face grids of marking segments, textures
 };
 
 }  // namespace crackscan::sim
