@@ -1,0 +1,154 @@
+#pragma once
+// Targetless camera-LiDAR extrinsic refinement: LiDAR intensity projected into camera images is
+// compared with the image grey values by the normalised information distance (nid.h), which is
+// minimised over the 6 pose parameters of T_lidar_camera with Nelder-Mead (nelder_mead.h),
+// coarse-to-fine over image blur levels, from several perturbed starts (method.md section 2).
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "calib/nelder_mead.h"
+#include "calib/nid.h"
+#include "core/camera.h"
+#include "core/pose.h"
+
+namespace crackscan::calib {
+
+/// One image with the LiDAR points seen around its time, expressed in the LiDAR frame at the
+/// image time (a single scan, or a map aggregated with a trajectory: lidar_map.h).
+struct CalibFrame {
+  std::string name;                            ///< file or stamp, used in messages
+  cv::Mat image;                               ///< 8U/16U, 1 or 3 channels; size == camera size
+  cv::Mat mask;                                ///< optional 8UC1, 0 = pixel not usable
+  std::vector<Eigen::Vector3f> points_lidar;   ///< [m]
+  std::vector<float> intensity;                ///< sensor units, one per point
+};
+
+struct LidarCameraOptions {
+  NidOptions nid;                                   ///< 32 soft bins
+  std::vector<double> blur_sigmas_px{6.0, 3.0, 1.0};  ///< [px] coarse-to-fine Gaussian blur of the grey image
+  int min_points = 300;            ///< frames with fewer projected, unoccluded points are skipped
+  double min_depth_m = 0.3;        ///< [m] points nearer than this (camera z) are ignored
+  double max_depth_m = 200.0;      ///< [m]
+  double border_px = 2.0;          ///< [px] points this close to the image edge are ignored
+  bool occlusion = true;           ///< z-buffer: only the nearest surface per image cell is sampled
+  int zbuffer_cell_px = 4;         ///< [px] z-buffer cell size
+  int zbuffer_splat_cells = 1;     ///< a point occludes this many cells around its own (point size)
+  double occlusion_margin = 0.05;  ///< relative depth margin behind the nearest point still accepted
+  double intensity_percentiles[2] = {1.0, 99.0};  ///< [%] LiDAR intensity mapped to [0, 1] between these
+  double fov_margin = 0.3;         ///< points outside the image enlarged by this fraction (at the reference pose) are dropped
+  /// Occlusion test once at the reference pose with all points (dense z-buffer) before the random
+  /// subset is drawn; occlusion depends only on the camera centre, so a guess a few cm off is enough.
+  bool reference_visibility = false;
+  std::size_t max_points_per_frame = 60000;  ///< random subset kept after the field-of-view cut (cost per evaluation)
+  int starts = 5;                  ///< multi-start: the initial guess plus starts-1 perturbed copies (coarsest level)
+  double start_rotation_deg = 1.0;     ///< [deg] perturbation of the extra starts
+  double start_translation_m = 0.03;   ///< [m]
+  double simplex_rotation_deg = 1.0;   ///< [deg] initial simplex step (halved per finer level)
+  double simplex_translation_m = 0.03; ///< [m]
+  NelderMeadOptions nelder_mead{1500, 2e-3, 1e-7, 1};  ///< x in [deg] and [cm]
+  std::uint64_t seed = 1;          ///< for the perturbed starts
+  /// Throws std::invalid_argument naming the bad field.
+  void check() const;
+};
+
+/// NID at one pose with the bookkeeping that explains it.
+struct NidEvaluation {
+  double nid = 1.0;
+  std::size_t points = 0;   ///< samples in the histogram
+  int frames_used = 0;      ///< frames with >= min_points samples
+  std::vector<std::size_t> points_per_frame;
+};
+
+struct StartResult {
+  Pose T_start = Pose::Identity();
+  Pose T_final = Pose::Identity();
+  double nid = 1.0;  ///< at the coarsest level
+  int evaluations = 0;
+};
+
+struct LidarCameraResult {
+  Pose T_initial = Pose::Identity();
+  Pose T_lidar_camera = Pose::Identity();  ///< refined
+  double nid_initial = 1.0;   ///< finest level, at T_initial
+  double nid_final = 1.0;     ///< finest level, at the result
+  NidEvaluation final_evaluation;
+  std::vector<StartResult> starts;
+  int evaluations = 0;
+  bool converged = false;     ///< the last Nelder-Mead run met its tolerances
+  double rotation_change_deg = 0;     ///< between T_initial and the result
+  double translation_change_m = 0;
+};
+
+/// Cost landscape along one axis of the pose, around a centre pose.
+struct LandscapeAxis {
+  std::string name;             ///< "rx" "ry" "rz" [deg], "tx" "ty" "tz" [m] (camera frame)
+  std::vector<double> offsets;  ///< [deg] or [m]
+  std::vector<double> nid;
+};
+
+/// Holds the frames prepared for fast cost evaluation (grey pyramids, normalised intensity).
+class NidCalibrator {
+ public:
+  /// Throws std::invalid_argument when there are no frames, a frame has no points, the point and
+  /// intensity counts differ, or an image/mask size differs from the camera's (naming the frame).
+  /// `T_reference` only selects the points near the camera's field of view.
+  NidCalibrator(std::vector<CalibFrame> frames, CameraModel camera, const Pose& T_reference,
+                LidarCameraOptions options = {});
+
+  int levels() const { return static_cast<int>(options_.blur_sigmas_px.size()); }
+  /// NID at T_lidar_camera on blur level `level` (-1: finest).
+  NidEvaluation evaluate(const Pose& T_lidar_camera, int level = -1) const;
+  /// Full refinement from T_initial. Throws std::runtime_error when no frame has min_points
+  /// points in the image at T_initial (names the best frame and its count).
+  LidarCameraResult refine(const Pose& T_initial) const;
+  /// Samples the finest-level NID along each axis: rotations +-rot_deg, translations +-trans_m.
+  std::vector<LandscapeAxis> landscape(const Pose& T_centre, double rot_deg = 2.0, double trans_m = 0.05,
+                                       int samples = 21) const;
+  /// Grey image with the LiDAR points drawn coloured by depth (near red, far blue), z-buffered.
+  cv::Mat overlay(int frame, const Pose& T_lidar_camera, int point_radius_px = 1) const;
+  const std::vector<CalibFrame>& frames() const { return frames_; }
+  const CameraModel& camera() const { return camera_; }
+  const LidarCameraOptions& options() const { return options_; }
+
+ private:
+  struct Prepared {
+    std::vector<cv::Mat> grey;                 // CV_32F in [0, 1], one per level
+    std::vector<Eigen::Vector3f> points;       // pre-filtered
+    std::vector<float> value;                  // normalised intensity [0, 1]
+    cv::Mat mask;
+  };
+  /// Projects frame f's points; returns (pixel, depth, point index) of the unoccluded ones.
+  void visible(const Prepared& p, const Pose& T_camera_lidar, std::vector<Eigen::Vector3f>& uvz,
+               std::vector<int>& index) const;
+  std::vector<CalibFrame> frames_;
+  CameraModel camera_;
+  LidarCameraOptions options_;
+  std::vector<Prepared> prepared_;
+};
+
+/// T * [expSO3(rotation), translation]: a perturbation in the camera frame.
+Pose perturbPose(const Pose& T, const Vec3& rotation_rad, const Vec3& translation_m);
+/// Random perturbation of exactly `rot_deg` about a random axis and `trans_m` in a random direction.
+Pose randomPerturbation(const Pose& T, double rot_deg, double trans_m, std::uint64_t seed);
+/// Rotation angle [deg] and translation distance [m] between two poses.
+double rotationDifferenceDeg(const Pose& a, const Pose& b);
+double translationDifferenceM(const Pose& a, const Pose& b);
+
+/// Self-consistency check: refine from `trials` random perturbations of T_centre.
+struct TrialsResult {
+  std::vector<LidarCameraResult> trials;
+  Pose T_median = Pose::Identity();       ///< trial result closest to all others (medoid)
+  double max_pairwise_rotation_deg = 0;   ///< worst disagreement between two trials
+  double max_pairwise_translation_m = 0;
+  double median_rotation_to_medoid_deg = 0, median_translation_to_medoid_m = 0;
+};
+TrialsResult runPerturbationTrials(const NidCalibrator& calibrator, const Pose& T_centre, int trials,
+                                   double rot_deg, double trans_m, std::uint64_t seed = 7);
+
+/// Draws the landscape axes as a small plot image (one panel per axis).
+cv::Mat drawLandscape(const std::vector<LandscapeAxis>& axes);
+
+}  // namespace crackscan::calib

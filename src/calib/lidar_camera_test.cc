@@ -1,0 +1,176 @@
+#include "calib/lidar_camera.h"
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "calib/lidar_map.h"
+#include "calib/pjlab.h"
+#include "calib/test_scene.h"
+
+namespace crackscan::calib {
+namespace {
+
+CameraModel smallCamera() {
+  CameraModel c;
+  c.width = 160, c.height = 120;
+  c.fx = c.fy = 140, c.cx = 79.5, c.cy = 60.2;
+  c.dist = {-0.05, 0.01, 0, 0, 0};
+  return c;
+}
+
+LidarCameraOptions fastOptions() {
+  LidarCameraOptions o;
+  o.blur_sigmas_px = {2.0, 1.0};
+  o.min_points = 100;
+  o.starts = 2;
+  o.zbuffer_cell_px = 2;
+  return o;
+}
+
+TEST(LidarCamera, NidIsLowestAtTheTruth) {
+  const CameraModel cam = smallCamera();
+  const Pose truth = testing::lidarCameraTruth();
+  NidCalibrator c({testing::twoPlaneFrame(cam, truth)}, cam, truth, fastOptions());
+  const double at_truth = c.evaluate(truth).nid;
+  const double off = c.evaluate(perturbPose(truth, Vec3(0, 0.02, 0), Vec3::Zero())).nid;
+  EXPECT_LT(at_truth, off);
+  EXPECT_LT(at_truth, 0.9);
+}
+
+TEST(LidarCamera, RefinementRecoversAPerturbation) {
+  const CameraModel cam = smallCamera();
+  const Pose truth = testing::lidarCameraTruth();
+  const Pose guess = randomPerturbation(truth, 1.0, 0.02, 5);
+  NidCalibrator c({testing::twoPlaneFrame(cam, truth)}, cam, guess, fastOptions());
+  const LidarCameraResult r = c.refine(guess);
+  EXPECT_LT(r.nid_final, r.nid_initial);
+  EXPECT_LT(rotationDifferenceDeg(r.T_lidar_camera, truth), 0.15);
+  EXPECT_LT(translationDifferenceM(r.T_lidar_camera, truth), 0.01);
+  EXPECT_EQ(r.starts.size(), 2u);
+  const auto axes = c.landscape(r.T_lidar_camera, 1.0, 0.02, 5);
+  ASSERT_EQ(axes.size(), 6u);
+  for (const auto& a : axes) EXPECT_LE(a.nid[2], *std::max_element(a.nid.begin(), a.nid.end()));
+  const cv::Mat ov = c.overlay(0, r.T_lidar_camera);
+  EXPECT_EQ(ov.size(), cv::Size(cam.width, cam.height));
+  EXPECT_EQ(ov.type(), CV_8UC3);
+  EXPECT_FALSE(drawLandscape(axes).empty());
+}
+
+TEST(LidarCamera, NoOverlapNamesTheFrame) {
+  const CameraModel cam = smallCamera();
+  const Pose truth = testing::lidarCameraTruth();
+  CalibFrame f = testing::twoPlaneFrame(cam, truth);
+  // Everything behind the camera.
+  const Pose flipped = truth * makePose(expSO3(Vec3(0, M_PI, 0)), Vec3::Zero());
+  NidCalibrator c({f}, cam, truth, fastOptions());
+  try {
+    c.refine(flipped);
+    FAIL() << "expected an error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("no overlap"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("synthetic"), std::string::npos) << e.what();
+  }
+}
+
+TEST(LidarCamera, BadInputsAreNamed) {
+  const CameraModel cam = smallCamera();
+  const Pose truth = testing::lidarCameraTruth();
+  CalibFrame empty = testing::twoPlaneFrame(cam, truth);
+  empty.name = "scan_0042.pcd";
+  empty.points_lidar.clear();
+  empty.intensity.clear();
+  try {
+    NidCalibrator c({empty}, cam, truth);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("scan_0042.pcd"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("no points"), std::string::npos) << e.what();
+  }
+  CalibFrame small = testing::twoPlaneFrame(cam, truth);
+  small.name = "img.png";
+  cv::resize(small.image, small.image, cv::Size(100, 80));
+  try {
+    NidCalibrator c({small}, cam, truth);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("img.png"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("100x80"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("160x120"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(NidCalibrator({}, cam, truth), std::invalid_argument);
+  LidarCameraOptions bad;
+  bad.starts = 0;
+  try {
+    bad.check();
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("starts"), std::string::npos);
+  }
+}
+
+TEST(LidarCamera, MapFramesFromScansAndTrajectory) {
+  // Two scans of the same points from LiDAR poses 1 m apart; the map at the image time puts
+  // them back where the LiDAR at that time sees them.
+  Calibration calib;
+  calib.camera = smallCamera();
+  io::Recording rec;
+  const TimeNs t0 = 1'000'000'000'000LL;
+  std::vector<StampedPose> poses;
+  for (int k = 0; k <= 20; ++k) poses.push_back({t0 + k * 100'000'000LL, makePose(Mat3::Identity(), Vec3(0.1 * k, 0, 0))});
+  const Trajectory traj(poses);
+  for (int k = 0; k < 2; ++k) {
+    LidarScan s;
+    s.stamp = t0 + (5 + k) * 100'000'000LL;
+    s.has_point_times = false;
+    const double x_lidar = 0.1 * (5 + k);
+    s.points.push_back({static_cast<float>(3.0 - x_lidar), 0.f, 0.f, 10.f, 0.f, 0});
+    rec.scans.push_back(s);
+  }
+  ImageFrame img;
+  img.stamp = t0 + 5 * 100'000'000LL;
+  img.image = cv::Mat(120, 160, CV_8UC1, cv::Scalar(0));
+  rec.images.push_back(img);
+  MapFrameOptions o;
+  o.frames = 1;
+  o.voxel_m = 0.01;
+  const auto frames = buildMapFrames(rec, traj, calib, o);
+  ASSERT_EQ(frames.size(), 1u);
+  ASSERT_EQ(frames[0].points_lidar.size(), 1u);  // both scans land in one voxel
+  EXPECT_NEAR(frames[0].points_lidar[0].x(), 2.5, 1e-4);
+  io::Recording none;
+  EXPECT_THROW(buildMapFrames(none, traj, calib, o), std::runtime_error);
+}
+
+TEST(Pjlab, ReadersNameTheFile) {
+  const auto dir = std::filesystem::temp_directory_path() / "calib_test_pjlab";
+  std::filesystem::create_directories(dir);
+  const std::string bad = (dir / "bad-intrinsic.json").string();
+  std::ofstream(bad) << R"({"cam": {"param": {"img_dist_w": 10, "img_dist_h": 10, "cam_K": {"data": [[1, 0]]}}}})";
+  try {
+    readPjlabIntrinsics(bad);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(bad), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("cam_K"), std::string::npos);
+  }
+  // $CRACKSCAN_SHARED_DIR, else the compile-time <source>/../shared (src/calib/CMakeLists.txt).
+  const char* shared = std::getenv("CRACKSCAN_SHARED_DIR");
+#ifdef CALIB_TEST_SHARED_DIR
+  const std::string base = shared ? shared : CALIB_TEST_SHARED_DIR;
+#else
+  const std::string base = shared ? shared : "";
+#endif
+  const std::string real = base + "/data/lidar-camera/manual_calib";
+  if (base.empty() || !std::filesystem::exists(real)) GTEST_SKIP() << "no shared data at '" << real << "'";
+  const PjlabSample s = loadPjlabDir(real);
+  // LiDAR x (forward) is the camera's viewing direction: T_lidar_camera's z axis ~ +x.
+  EXPECT_GT(s.calib.T_lidar_camera.rotation()(0, 2), 0.99);
+  EXPECT_EQ(s.calib.camera.width, 1920);
+}
+
+}  // namespace
+}  // namespace crackscan::calib

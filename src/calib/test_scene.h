@@ -1,0 +1,77 @@
+#pragma once
+// Synthetic data shared by calib_test and calib_eval: a textured two-depth scene for the
+// LiDAR-camera refinement and chessboard viewing poses for the intrinsics.
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "calib/lidar_camera.h"
+
+namespace crackscan::calib::testing {
+
+/// Smooth grey texture on a plane, in [0, 1].
+inline double planeTexture(double x, double y) {
+  const double v = 0.5 + 0.2 * std::sin(7 * x + 1) * std::cos(5 * y) + 0.15 * std::sin(19 * x + 11 * y) +
+                   0.1 * std::cos(23 * y - 9 * x);
+  return std::clamp(v, 0.0, 1.0);
+}
+
+/// A camera looking at two planes (z = 2 m where the ray goes left, z = 4 m right) and LiDAR
+/// points on them with intensity 1 - texture (inverted contrast, as different modalities do).
+inline CalibFrame twoPlaneFrame(const CameraModel& cam, const Pose& T_lidar_camera, int point_step_px = 2,
+                                std::uint64_t seed = 1) {
+  CalibFrame f;
+  f.name = "synthetic";
+  f.image = cv::Mat(cam.height, cam.width, CV_8UC1);
+  auto depthFor = [](const Vec3& ray) { return ray.x() < 0 ? 2.0 : 4.0; };
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) {
+      double acc = 0;
+      for (int s = 0; s < 4; ++s) {  // 2x2 supersampling
+        const auto ray = cam.unproject(Vec2(x - 0.25 + 0.5 * (s % 2), y - 0.25 + 0.5 * (s / 2)));
+        const Vec3 r = *ray / ray->z();
+        const double z = depthFor(r);
+        acc += planeTexture(r.x() * z, r.y() * z);
+      }
+      f.image.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(std::lround(255 * acc / 4));
+    }
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0, 0.02);
+  for (int y = 0; y < cam.height; y += point_step_px)
+    for (int x = 0; x < cam.width; x += point_step_px) {
+      const auto ray = cam.unproject(Vec2(x + 0.37, y + 0.61));
+      const Vec3 r = *ray / ray->z();
+      const double z = depthFor(r);
+      const Vec3 p_camera = r * z;
+      f.points_lidar.push_back((T_lidar_camera * p_camera).cast<float>());
+      f.intensity.push_back(static_cast<float>(100 * (1.0 - planeTexture(p_camera.x(), p_camera.y()) + noise(rng))));
+    }
+  return f;
+}
+
+/// Typical rig: LiDAR x forward, camera z forward, 10 cm apart.
+inline Pose lidarCameraTruth() {
+  Mat3 R;
+  R << 0, 0, 1, -1, 0, 0, 0, -1, 0;  // camera axes in the LiDAR frame: x_c = -y_l, y_c = -z_l, z_c = x_l
+  return makePose(R, Vec3(0.05, -0.1, 0.08));
+}
+
+/// Board poses around the optical axis at distance [d_min, d_max] with tilts up to tilt_deg,
+/// board centre spread over the image.
+inline std::vector<Pose> boardPoses(int n, int rows, int cols, double square_m, double d_min, double d_max,
+                                    double tilt_deg, double spread, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Pose> poses;
+  const Vec3 centre_board((cols - 1) * square_m / 2, (rows - 1) * square_m / 2, 0);
+  for (int i = 0; i < n; ++i) {
+    const double d = d_min + (d_max - d_min) * (0.5 + 0.5 * u(rng));
+    const Vec3 w(u(rng) * tilt_deg * M_PI / 180, u(rng) * tilt_deg * M_PI / 180, u(rng) * 0.3);
+    const Mat3 R = expSO3(w);
+    const Vec3 c(u(rng) * spread * d, u(rng) * spread * 0.75 * d, d);
+    poses.push_back(makePose(R, c - R * centre_board));
+  }
+  return poses;
+}
+
+}  // namespace crackscan::calib::testing
