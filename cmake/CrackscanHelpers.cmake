@@ -24,6 +24,9 @@ function(crackscan_add_test name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest_main)
   crackscan_set_warnings(${name})
   include(GoogleTest)
-  gtest_discover_tests(${name} TEST_PREFIX "${name}." DISCOVERY_TIMEOUT 60
-    PROPERTIES ENVIRONMENT "CRACKSCAN_SOURCE_DIR=${PROJECT_SOURCE_DIR};CRACKSCAN_SHARED_DIR=${PROJECT_SOURCE_DIR}/../shared")
+  # Tests find the sources and ../shared through compile definitions (env overrides in the tests).
+  target_compile_definitions(${name} PRIVATE
+    CRACKSCAN_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    CRACKSCAN_TEST_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+  gtest_discover_tests(${name} TEST_PREFIX "${name}." DISCOVERY_TIMEOUT 120)
 endfunction()

@@ -1,2 +1,29 @@
-# fusion: multi-view projection of colours and crack labels onto the cloud.
-crackscan_add_library(crackscan_fusion SOURCES fusion_placeholder.cc DEPS crackscan_core crackscan_io)
+# fusion: multi-view projection of colours and crack labels onto the cloud (docs/fusion.md).
+# Hidden Point Removal needs a 3D convex hull: qhull's reentrant C API (Debian libqhull-dev).
+find_path(CRACKSCAN_QHULL_INCLUDE_DIR libqhull_r/libqhull_r.h REQUIRED)
+find_library(CRACKSCAN_QHULL_R_LIBRARY qhull_r REQUIRED)
+add_library(crackscan_qhull INTERFACE)
+target_include_directories(crackscan_qhull SYSTEM INTERFACE ${CRACKSCAN_QHULL_INCLUDE_DIR})
+target_link_libraries(crackscan_qhull INTERFACE ${CRACKSCAN_QHULL_R_LIBRARY})
+
+crackscan_add_library(crackscan_fusion
+  SOURCES options.cc visibility.cc normals.cc fusion.cc poses.cc driver.cc semantic_eval.cc
+  DEPS crackscan_core crackscan_io opencv_core opencv_imgproc opencv_imgcodecs TBB::tbb nlohmann_json::nlohmann_json)
+target_link_libraries(crackscan_fusion PRIVATE crackscan_qhull)
+
+crackscan_add_test(fusion_test
+  SOURCES fusion_test.cc visibility_test.cc eval_test.cc
+  DEPS crackscan_fusion opencv_imgcodecs)
+
+if(CRACKSCAN_BUILD_BENCHMARKS)
+  # Point-view visibility tests per second, HPR and z-buffer.
+  add_executable(fusion_bench fusion_bench.cc)
+  target_link_libraries(fusion_bench PRIVATE crackscan_fusion)
+  crackscan_set_warnings(fusion_bench)
+endif()
+if(CRACKSCAN_BUILD_BENCHMARKS)
+  # Evaluation helper: clouds on the simulator's true surfaces / from its LiDAR with GT poses.
+  add_executable(fusion_gt_cloud gt_cloud_tool.cc)
+  target_link_libraries(fusion_gt_cloud PRIVATE crackscan_fusion nlohmann_json::nlohmann_json)
+  crackscan_set_warnings(fusion_gt_cloud)
+endif()

@@ -92,7 +92,7 @@ TEST(WidthProfile, CsvErrorsNameFileAndColumn) {
 // Real data regression: the gauge-card profiles in ../shared/data/width-profiles.
 TEST(WidthProfile, RealGaugeProfilesRegression) {
   const char* shared = std::getenv("CRACKSCAN_SHARED_DIR");
-  const std::filesystem::path dir = std::filesystem::path(shared ? shared : "../shared") / "data/width-profiles";
+  const std::filesystem::path dir = std::filesystem::path(shared ? shared : CRACKSCAN_TEST_SHARED_DIR) / "data/width-profiles";
   if (!std::filesystem::exists(dir)) GTEST_SKIP() << "no " << dir;
   double abs_px = 0, abs_mm = 0;
   int n = 0;

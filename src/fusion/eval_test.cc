@@ -1,0 +1,124 @@
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "fusion/semantic_eval.h"
+
+namespace crackscan::fusion {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// A straight crack along x on the plane z = 0, width growing from 0.1 to 1.5 mm.
+GtCrack straightCrack() {
+  GtCrack c;
+  c.name = "C";
+  for (int i = 0; i <= 200; ++i) {
+    c.points.emplace_back(0.001 * i, 0.0, 0.0);
+    c.normals.emplace_back(0, 0, 1);
+    c.width_mm.push_back(0.1 + 1.4 * i / 200.0);
+  }
+  return c;
+}
+
+TEST(SemanticEval, FootprintGroundTruthAndPerfectPrediction) {
+  const GtCrack c = straightCrack();
+  std::vector<Eigen::Vector3f> pts;
+  for (int i = 0; i <= 400; ++i)
+    for (int j = -20; j <= 20; ++j) pts.emplace_back(0.0005f * i, 0.0001f * j, 0.f);  // 0.1 mm across
+  SemanticEvalOptions o;
+  const PointGroundTruth gt = crackGroundTruth(pts, {c}, o);
+  // Inside iff |y| < w(x)/2.
+  std::size_t wrong = 0, pos = 0;
+  for (std::size_t k = 0; k < pts.size(); ++k) {
+    const double x = pts[k].x(), y = pts[k].y();
+    // Distance to the centre line with a round cap at the end (as the simulator's footprint).
+    const double xc = std::min(x, 0.2);
+    const double w = 0.1 + 1.4 * xc / 0.2;
+    const double dist = std::hypot(x - xc, y);
+    const bool inside = dist < 0.5e-3 * w;
+    const bool border = std::abs(dist - 0.5e-3 * w) < 2e-6;
+    if (!border) wrong += inside != (gt.is_crack[k] != 0);
+    pos += gt.is_crack[k];
+  }
+  EXPECT_EQ(wrong, 0u);
+  EXPECT_GT(pos, 1000u);
+  const SemanticMetrics m = evaluateSemantic(gt.is_crack, {}, gt, o);
+  EXPECT_DOUBLE_EQ(m.all.iou, 1.0);
+  EXPECT_DOUBLE_EQ(m.all.precision, 1.0);
+  EXPECT_DOUBLE_EQ(m.all.recall, 1.0);
+  EXPECT_EQ(m.by_width.size(), 5u);  // 4 classes + none
+  std::size_t gt_sum = 0;
+  for (const auto& w : m.by_width) gt_sum += w.gt_points;
+  EXPECT_EQ(gt_sum, m.gt_crack_points);
+  EXPECT_DOUBLE_EQ(m.observed_fraction, 1.0);
+}
+
+TEST(SemanticEval, MetricsCountErrorsAndUnobservedPoints) {
+  const GtCrack c = straightCrack();
+  std::vector<Eigen::Vector3f> pts{{0.1f, 0, 0}, {0.1f, 0.01f, 0}, {0.15f, 0, 0}, {0.5f, 0.5f, 0}};
+  SemanticEvalOptions o;
+  const PointGroundTruth gt = crackGroundTruth(pts, {c}, o);
+  ASSERT_EQ(gt.is_crack[0], 1);
+  ASSERT_EQ(gt.is_crack[1], 0);
+  ASSERT_EQ(gt.is_crack[2], 1);
+  ASSERT_EQ(gt.is_crack[3], 0);
+  EXPECT_TRUE(std::isnan(gt.nearest_width_mm[3]));
+  // Predict: TP, FP, (observed=0 for point 2 -> FN), TN.
+  const SemanticMetrics m = evaluateSemantic({1, 1, 1, 0}, {3, 2, 0, 1}, gt, o);
+  EXPECT_EQ(m.all.tp, 1u);
+  EXPECT_EQ(m.all.fp, 1u);
+  EXPECT_EQ(m.all.fn, 1u);
+  EXPECT_EQ(m.all.tn, 1u);
+  EXPECT_DOUBLE_EQ(m.all.iou, 1.0 / 3.0);
+  EXPECT_DOUBLE_EQ(m.observed_fraction, 0.75);
+  EXPECT_EQ(m.observed_only.fn, 0u);
+  // Tolerance widens the footprint.
+  o.tolerance_m = 0.011;
+  EXPECT_EQ(crackGroundTruth(pts, {c}, o).is_crack[1], 1);
+  // Off the surface beyond the normal tolerance: not a crack point.
+  SemanticEvalOptions o2;
+  EXPECT_EQ(crackGroundTruth({{0.1f, 0, 0.02f}}, {c}, o2).is_crack[0], 0);
+}
+
+TEST(SemanticEval, ReadsTheSimulatorsCracksJson) {
+  const fs::path p = fs::temp_directory_path() / ("crackscan_cracks_" + std::to_string(::getpid()) + ".json");
+  {
+    std::ofstream f(p);
+    f << R"({"units": {}, "cracks": [{"id": 0, "name": "C1", "host": "slab", "length_mm": 1.0,
+           "polyline": [{"p": [0, 0, 0.6], "n": [0, 0, 1], "width_mm": 0.3, "depth_mm": 5, "s_mm": 0},
+                        {"p": [0.001, 0, 0.6], "n": [0, 0, 1], "width_mm": 0.4, "depth_mm": 5, "s_mm": 1}]}],
+           "distractors": []})";
+  }
+  const auto cracks = readGtCracks(p.string());
+  ASSERT_EQ(cracks.size(), 1u);
+  EXPECT_EQ(cracks[0].name, "C1");
+  ASSERT_EQ(cracks[0].points.size(), 2u);
+  EXPECT_DOUBLE_EQ(cracks[0].width_mm[1], 0.4);
+  {
+    std::ofstream f(p);
+    f << R"({"cracks": [{"polyline": [{"p": [0, 0], "width_mm": 1}]}]})";
+  }
+  try {
+    readGtCracks(p.string());
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("cracks[0].polyline[0].p"), std::string::npos) << e.what();
+  }
+  fs::remove(p);
+  EXPECT_THROW(readGtCracks("/nonexistent/cracks.json"), std::runtime_error);
+}
+
+TEST(SemanticEval, ColourError) {
+  std::vector<std::array<std::uint8_t, 3>> fused{{100, 100, 100}, {50, 60, 70}, {0, 0, 0}};
+  std::vector<Eigen::Vector3f> ref{{200, 200, 200}, {100, 120, 140}, {255, 255, 255}};
+  const ColourError e = colourError(fused, ref, {1, 1, 0});
+  EXPECT_EQ(e.points, 2u);
+  EXPECT_NEAR(e.gain[0], 0.5, 1e-9);
+  EXPECT_NEAR(e.mae_after_gain, 0.0, 1e-9);
+  EXPECT_GT(e.mae, 50.0);
+}
+
+}  // namespace
+}  // namespace crackscan::fusion

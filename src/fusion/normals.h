@@ -1,0 +1,45 @@
+#pragma once
+// Neighbour search on a voxel grid (no kd-tree dependency) and PCA normals.
+#include <Eigen/Core>
+#include <cstdint>
+#include <unordered_map>
+#include <vector>
+
+namespace crackscan::fusion {
+
+/// Points bucketed into cubic cells; k nearest neighbours are searched in the 3x3x3 cells around
+/// a query (approximate beyond one cell size, which is chosen so that this holds k points).
+class VoxelNeighbours {
+ public:
+  /// cell_m <= 0: chosen from the cloud so that a point's 3x3x3 block holds about 3 k points.
+  VoxelNeighbours(const std::vector<Eigen::Vector3f>& points, int k, double cell_m = 0.0);
+  double cellSize() const { return cell_; }
+  /// Indices of up to k nearest points to point i (excluding i), nearest first.
+  void knn(std::size_t i, int k, std::vector<std::uint32_t>* out) const;
+
+ private:
+  std::int64_t key(const Eigen::Vector3f& p) const;
+  std::int64_t key(std::int64_t x, std::int64_t y, std::int64_t z) const;
+  void build(double cell_m);
+
+  const std::vector<Eigen::Vector3f>& points_;
+  double cell_ = 0;
+  std::vector<std::uint32_t> order_;  // point indices sorted by cell key
+  std::unordered_map<std::int64_t, std::pair<std::uint32_t, std::uint32_t>> cells_;  // [begin, end) in order_
+};
+
+struct NormalsResult {
+  std::vector<Eigen::Vector3f> normals;  ///< unit; zero where fewer than 3 neighbours
+  std::size_t failed = 0;                ///< points left with a zero normal
+  double median_spacing_m = 0;           ///< median distance to the nearest neighbour
+  double cell_m = 0;                     ///< grid cell used
+};
+
+/// PCA normal (eigenvector of the smallest covariance eigenvalue) over the k nearest neighbours.
+/// Sign is arbitrary; fusion orients it towards the best view.
+NormalsResult estimateNormals(const std::vector<Eigen::Vector3f>& points, int k);
+
+/// Median nearest-neighbour distance [m] over up to `samples` points (0 for < 2 points).
+double medianPointSpacing(const std::vector<Eigen::Vector3f>& points, std::size_t samples = 20000);
+
+}  // namespace crackscan::fusion

@@ -1,0 +1,73 @@
+#pragma once
+// Options of the multi-view fusion stage (docs/fusion.md). Paper section 3.3; the defaults that
+// differ from the paper are chosen for the close-range handheld rig (0.3-1 m stand-off).
+#include <cstddef>
+#include <string>
+
+namespace crackscan::fusion {
+
+enum class VisibilityMethod { kHpr, kZBuffer };
+
+std::string toString(VisibilityMethod m);
+/// Accepts "hpr" and "zbuffer"; throws std::invalid_argument otherwise.
+VisibilityMethod visibilityMethodFromString(const std::string& s);
+
+struct FusionOptions {
+  // Frustum.
+  double min_depth_m = 0.1;     ///< [m] points closer than this (camera z) are culled
+  double max_depth_m = 10.0;    ///< [m] points farther than this are culled
+  double image_border_px = 1.0; ///< [px] points projecting closer to the image border are culled
+
+  // Visibility.
+  VisibilityMethod visibility = VisibilityMethod::kZBuffer;
+  /// HPR (Katz 2007): flip radius R = max_dist * 10^gamma; larger gamma keeps more points.
+  double hpr_gamma = 3.0;
+  /// Z-buffer resolution as a fraction of the image (0.25: 1024 x 750 for 4096 x 3000) [-];
+  /// 0 = automatic: a buffer cell is 1 / zbuffer_cells_per_spacing of the cloud's median point
+  /// spacing projected at the view's median depth (capped at the image resolution).
+  double zbuffer_scale = 0.0;
+  double zbuffer_cells_per_spacing = 2.0;  ///< [-] for the automatic scale
+  /// Each point covers (2 r + 1)^2 buffer pixels, so background points cannot show through the
+  /// gaps between foreground points [buffer px].
+  int zbuffer_splat_px = 1;
+  /// A point is visible when z <= buffer + tol_abs + tol_rel * z [m], [-].
+  double zbuffer_tolerance_m = 0.005;
+  double zbuffer_tolerance_rel = 0.0;
+  /// Optional incidence test with the point normal: views seeing the surface at more than this
+  /// angle from its normal are ignored (90 = off, as in the paper) [deg].
+  double max_incidence_deg = 90.0;
+
+  // Weights (paper section 3.3): w = l1 S1 + l2 S2,
+  // S1 = cos(angle between camera-to-point ray and optical axis), S2 = exp(-(d - d0)^2 / (2 sigma^2)).
+  double lambda1 = 0.5;  ///< [-] weight of S1 (paper: l1 = l2)
+  double lambda2 = 0.5;  ///< [-] weight of S2
+  /// Ideal range [m]. The paper's example is 2 m for its setting; this rig works at 0.3-1 m and its
+  /// best resolution (0.07-0.11 mm/px) is at 0.3-0.5 m, so 0.5 m.
+  double ideal_distance_m = 0.5;
+  double distance_sigma_m = 0.3;  ///< [m] width of the range preference
+  std::size_t top_views = 5;      ///< [-] views kept per point (reference code: 5)
+
+  // Labels.
+  double label_threshold = 0.5;  ///< [-] crack_label = crack_prob >= threshold
+
+  // Normals (estimated when the cloud has no nx ny nz).
+  int normal_neighbours = 16;  ///< [-] k of the PCA neighbourhood
+
+  /// Throws std::invalid_argument naming the bad field.
+  void check() const;
+};
+
+/// Keyframe selection: an image is fused when it moved or turned enough since the last keyframe,
+/// or when it shares too little of the cloud with it.
+struct KeyframeOptions {
+  bool enabled = true;
+  double min_translation_m = 0.10;  ///< [m] camera centre moved at least this much
+  double min_rotation_deg = 10.0;   ///< [deg] or turned at least this much
+  /// [-] or the fraction of its in-frustum sample points also seen by the last keyframe is below this.
+  double min_overlap = 0.7;
+  std::size_t overlap_samples = 20000;  ///< [-] cloud points used for the frustum overlap
+
+  void check() const;
+};
+
+}  // namespace crackscan::fusion

@@ -1,0 +1,96 @@
+#pragma once
+// Evaluation of a fused cloud against the simulator's ground truth (cracks.json): per-point crack
+// ground truth from the true crack footprints, precision / recall / IoU overall and by width class,
+// observed fraction, and colour error against a reference colour where one is given.
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/pose.h"
+#include "io/point_cloud.h"
+
+namespace crackscan::fusion {
+
+/// One ground-truth crack: dense polyline on the surface with the local width.
+struct GtCrack {
+  int id = 0;
+  std::string name;
+  std::vector<Vec3> points;   ///< [m] world
+  std::vector<Vec3> normals;  ///< outward surface normal per point
+  std::vector<double> width_mm;
+};
+
+/// Reads the simulator's cracks.json ({"cracks": [{"id", "name", "polyline": [{"p", "n",
+/// "width_mm"}...]}]}); throws std::runtime_error naming the file and the bad entry.
+std::vector<GtCrack> readGtCracks(const std::string& path);
+
+struct SemanticEvalOptions {
+  /// A point is a crack point when its distance to the crack's centre line, measured in the
+  /// surface's tangent plane, is below half the local width plus this [m] (0 = exact footprint).
+  double tolerance_m = 0.0;
+  /// ... and its offset along the surface normal is below this [m] (cloud noise, crack depth).
+  double normal_tolerance_m = 0.01;
+  /// Width classes [mm]: [0, e0), [e0, e1), ..., [e_last, inf).
+  std::vector<double> width_edges_mm{0.2, 0.5, 1.0};
+  /// Predicted crack points are assigned the width class of the nearest crack within this [m]
+  /// (for per-class precision); farther ones count in the class "none".
+  double class_radius_m = 0.02;
+  void check() const;
+};
+
+/// Per-point ground truth.
+struct PointGroundTruth {
+  std::vector<std::uint8_t> is_crack;
+  /// Local width [mm] of the nearest crack within class_radius_m (NaN when none).
+  std::vector<float> nearest_width_mm;
+  std::vector<float> distance_m;  ///< tangential distance to the nearest centre line (inf when none near)
+};
+
+PointGroundTruth crackGroundTruth(const std::vector<Eigen::Vector3f>& xyz, const std::vector<GtCrack>& cracks,
+                                  const SemanticEvalOptions& options);
+
+struct BinaryMetrics {
+  std::size_t tp = 0, fp = 0, fn = 0, tn = 0;
+  double precision = 0, recall = 0, iou = 0;  ///< 0 when undefined (no positives)
+  void finalize();
+};
+
+struct WidthClassMetrics {
+  std::string name;  ///< e.g. "[0.2, 0.5) mm" or "none"
+  double lo_mm = 0, hi_mm = 0;
+  std::size_t gt_points = 0;
+  BinaryMetrics m;   ///< tp/fn from the GT points of this class, fp from predicted points assigned to it
+};
+
+struct ColourError {
+  std::size_t points = 0;
+  double mae = 0;              ///< [0-255] mean absolute error over channels
+  double mae_after_gain = 0;   ///< after the least-squares gain per channel (shading differs)
+  std::array<double, 3> gain{1, 1, 1};
+};
+
+struct SemanticMetrics {
+  std::size_t points = 0, observed = 0, gt_crack_points = 0, predicted_crack_points = 0;
+  double observed_fraction = 0;
+  BinaryMetrics all;             ///< over all points (unobserved points count as predicted non-crack)
+  BinaryMetrics observed_only;   ///< over observed points only
+  std::vector<WidthClassMetrics> by_width;
+  std::optional<ColourError> colour;
+};
+
+/// predicted: crack_label per point; view_count: 0 = unobserved (may be empty: all observed).
+SemanticMetrics evaluateSemantic(const std::vector<std::uint8_t>& predicted, const std::vector<std::uint16_t>& view_count,
+                                 const PointGroundTruth& gt, const SemanticEvalOptions& options);
+
+/// Reads crack_label (or crack_prob >= 0.5) and view_count from a fused cloud.
+void labelsFromCloud(const io::PointCloud& cloud, std::vector<std::uint8_t>* predicted,
+                     std::vector<std::uint16_t>* view_count);
+
+/// Colour error of observed points against reference colours (0-255 RGB); reference NaN = none.
+ColourError colourError(const std::vector<std::array<std::uint8_t, 3>>& fused,
+                        const std::vector<Eigen::Vector3f>& reference, const std::vector<std::uint16_t>& view_count);
+
+}  // namespace crackscan::fusion
