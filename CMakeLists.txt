@@ -1,4 +1,4 @@
-cmake_minimum_required(VERSION 3.20)
+cmake_minimum_required(VERSION 3.24)
 # C is enabled because PCL's config pulls in VTK, which needs it.
 project(crackscan VERSION 0.1.0 LANGUAGES C CXX)
 

@@ -21,6 +21,5 @@ void addFuseCommand(CLI::App& app);        // cmd_fuse.cc (fusion): fuse, eval s
 void addCleanCommand(CLI::App& app);       // cmd_clean.cc (cloud)
 /// Adds `intrinsics` and `lidar-camera` under the existing `calib` command (cmd_calib_refine.cc).
 void addCalibRefineCommands(CLI::App& calib);
-void addBenchCommand(CLI::App& app);       // cmd_bench.cc
 
 }  // namespace crackscan::app

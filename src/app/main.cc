@@ -27,7 +27,6 @@ int main(int argc, char** argv) {
   crackscan::app::addWidthProfilesCommand(app);
   crackscan::app::addFuseCommand(app);
   crackscan::app::addCleanCommand(app);
-  crackscan::app::addBenchCommand(app);
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,146 @@
+#include "seg/dataset.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <stdexcept>
+
+namespace crackscan::seg {
+
+namespace fs = std::filesystem;
+
+namespace {
+bool isImageFile(const fs::path& p) {
+  std::string e = p.extension().string();
+  std::transform(e.begin(), e.end(), e.begin(), ::tolower);
+  return e == ".jpg" || e == ".jpeg" || e == ".png" || e == ".bmp" || e == ".tif" || e == ".tiff";
+}
+}  // namespace
+
+std::vector<SamplePath> listSamples(const std::string& root) {
+  const fs::path img_dir = fs::path(root) / "images", mask_dir = fs::path(root) / "masks";
+  if (!fs::is_directory(img_dir))
+    throw std::runtime_error("segmentation data: no images/ folder in '" + root + "'");
+  if (!fs::is_directory(mask_dir))
+    throw std::runtime_error("segmentation data: no masks/ folder in '" + root + "'");
+  std::vector<SamplePath> out;
+  for (const auto& e : fs::directory_iterator(img_dir)) {
+    if (!e.is_regular_file() || !isImageFile(e.path())) continue;
+    const fs::path m = mask_dir / (e.path().stem().string() + ".png");
+    if (!fs::exists(m))
+      throw std::runtime_error("segmentation data: image '" + e.path().string() +
+                               "' has no mask '" + m.string() + "'");
+    out.push_back({e.path().string(), m.string()});
+  }
+  if (out.empty()) throw std::runtime_error("segmentation data: no images in '" + img_dir.string() + "'");
+  std::sort(out.begin(), out.end(), [](auto& a, auto& b) { return a.image < b.image; });
+  return out;
+}
+
+std::vector<SamplePath> listSamples(const std::vector<std::string>& roots) {
+  std::vector<SamplePath> out;
+  for (const auto& r : roots) {
+    auto s = listSamples(r);
+    out.insert(out.end(), s.begin(), s.end());
+  }
+  return out;
+}
+
+Sample loadSample(const SamplePath& p) {
+  Sample s;
+  s.name = p.image;
+  s.image = cv::imread(p.image, cv::IMREAD_COLOR);
+  if (s.image.empty()) throw std::runtime_error("segmentation data: cannot read image '" + p.image + "'");
+  cv::Mat m = cv::imread(p.mask, cv::IMREAD_GRAYSCALE);
+  if (m.empty()) throw std::runtime_error("segmentation data: cannot read mask '" + p.mask + "'");
+  if (m.size() != s.image.size())
+    throw std::runtime_error("segmentation data: mask '" + p.mask + "' is " +
+                             std::to_string(m.cols) + "x" + std::to_string(m.rows) + " but image '" +
+                             p.image + "' is " + std::to_string(s.image.cols) + "x" +
+                             std::to_string(s.image.rows));
+  cv::threshold(m, s.mask, 127, 1, cv::THRESH_BINARY);
+  return s;
+}
+
+std::vector<Sample> loadSamples(const std::vector<SamplePath>& paths) {
+  std::vector<Sample> out;
+  out.reserve(paths.size());
+  for (const auto& p : paths) out.push_back(loadSample(p));
+  return out;
+}
+
+std::vector<SamplePath> selectSubset(const std::vector<SamplePath>& all, std::size_t n,
+                                     std::uint64_t seed) {
+  if (n >= all.size()) return all;
+  std::vector<std::size_t> idx(all.size());
+  for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+  std::mt19937_64 rng(seed);
+  // Fisher-Yates with our own draws: std::shuffle's algorithm is implementation-defined.
+  for (std::size_t i = idx.size() - 1; i > 0; --i) std::swap(idx[i], idx[rng() % (i + 1)]);
+  idx.resize(n);
+  std::sort(idx.begin(), idx.end());
+  std::vector<SamplePath> out;
+  for (auto i : idx) out.push_back(all[i]);
+  return out;
+}
+
+void AugmentOptions::check() const {
+  if (crop < 32) throw std::invalid_argument("AugmentOptions.crop must be >= 32");
+  if (!(scale_min > 0 && scale_max >= scale_min))
+    throw std::invalid_argument("AugmentOptions.scale_min/scale_max invalid");
+}
+
+namespace {
+double uni(std::mt19937_64& rng, double a, double b) {
+  return a + (b - a) * (static_cast<double>(rng() >> 11) * (1.0 / 9007199254740992.0));
+}
+}  // namespace
+
+Sample augment(const Sample& s, const AugmentOptions& opt, std::mt19937_64& rng) {
+  const int c = opt.crop;
+  // Crop centre: a crack pixel (often) or anywhere.
+  cv::Point2d centre(uni(rng, 0, s.image.cols), uni(rng, 0, s.image.rows));
+  if (uni(rng, 0, 1) < opt.crack_centre_prob) {
+    std::vector<cv::Point> pts;
+    cv::findNonZero(s.mask, pts);
+    if (!pts.empty()) {
+      const auto& p = pts[rng() % pts.size()];
+      centre = cv::Point2d(p.x + uni(rng, -0.3, 0.3) * c, p.y + uni(rng, -0.3, 0.3) * c);
+    }
+  }
+  const double scale = std::exp(uni(rng, std::log(opt.scale_min), std::log(opt.scale_max)));
+  double angle = 0;
+  if (opt.rot90) angle += 90.0 * static_cast<double>(rng() % 4);
+  if (uni(rng, 0, 1) < opt.free_rotation_prob)
+    angle += uni(rng, -opt.free_rotation_deg, opt.free_rotation_deg);
+  // One affine warp: source centre -> crop centre, rotated and scaled.
+  cv::Mat A = cv::getRotationMatrix2D(cv::Point2f(centre), angle, scale);
+  A.at<double>(0, 2) += c / 2.0 - centre.x;
+  A.at<double>(1, 2) += c / 2.0 - centre.y;
+  Sample o;
+  o.name = s.name;
+  cv::warpAffine(s.image, o.image, A, cv::Size(c, c), cv::INTER_LINEAR, cv::BORDER_REFLECT_101);
+  cv::Mat m255 = s.mask * 255, mw;
+  cv::warpAffine(m255, mw, A, cv::Size(c, c), cv::INTER_LINEAR, cv::BORDER_REFLECT_101);
+  cv::threshold(mw, o.mask, 127, 1, cv::THRESH_BINARY);
+  if (opt.flips) {
+    if (rng() % 2) cv::flip(o.image, o.image, 1), cv::flip(o.mask, o.mask, 1);
+    if (rng() % 2) cv::flip(o.image, o.image, 0), cv::flip(o.mask, o.mask, 0);
+  }
+  if (uni(rng, 0, 1) < opt.blur_prob) {
+    const double sigma = uni(rng, 0.4, 1.5);
+    cv::GaussianBlur(o.image, o.image, cv::Size(0, 0), sigma);
+  }
+  const double alpha = 1.0 + uni(rng, -opt.contrast, opt.contrast);
+  const double beta = uni(rng, -opt.brightness, opt.brightness);
+  const cv::Scalar mean = cv::mean(o.image);
+  const double mu = (mean[0] + mean[1] + mean[2]) / 3.0;
+  // Contrast about the crop's mean grey, then brightness shift.
+  o.image.convertTo(o.image, CV_8U, alpha, beta + (1.0 - alpha) * mu);
+  return o;
+}
+
+}  // namespace crackscan::seg

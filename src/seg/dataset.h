@@ -1,0 +1,64 @@
+#pragma once
+// Crack segmentation data: images/ + masks/ folders (mask = same stem, PNG, 0/255), in-memory
+// cache, augmentation (OpenCV) and a background batch producer.
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace crackscan::seg {
+
+/// One image/mask pair on disk.
+struct SamplePath {
+  std::string image;
+  std::string mask;
+};
+
+/// Pairs every image in `root`/images with `root`/masks/<stem>.png. Throws std::runtime_error
+/// naming the root or the image when a folder or a mask is missing. Sorted by image path.
+std::vector<SamplePath> listSamples(const std::string& root);
+/// Lists several roots, concatenated in the given order.
+std::vector<SamplePath> listSamples(const std::vector<std::string>& roots);
+
+/// A decoded pair: BGR 8-bit image and a binary mask (0/1, CV_8U) of the same size.
+struct Sample {
+  cv::Mat image;
+  cv::Mat mask;
+  std::string name;  ///< image path
+};
+
+/// Reads one pair; throws naming the file when unreadable or when the sizes differ.
+Sample loadSample(const SamplePath& p);
+std::vector<Sample> loadSamples(const std::vector<SamplePath>& paths);
+
+/// Deterministic subset of `n` samples (fixed seed), e.g. the K-shot subset; n >= size -> all.
+std::vector<SamplePath> selectSubset(const std::vector<SamplePath>& all, std::size_t n,
+                                     std::uint64_t seed);
+
+struct AugmentOptions {
+  int crop = 256;                  ///< output side [px]
+  double scale_min = 0.7;          ///< random zoom range (log-uniform)
+  double scale_max = 1.4;
+  bool flips = true;               ///< horizontal + vertical flips
+  bool rot90 = true;               ///< multiples of 90 deg
+  double free_rotation_deg = 30;   ///< +- free rotation bound [deg]
+  double free_rotation_prob = 0.3;
+  double blur_prob = 0.3;          ///< Gaussian blur, sigma in [0.4, 1.5] px
+  double brightness = 25;          ///< +- additive [grey levels]
+  double contrast = 0.25;          ///< +- multiplicative
+  double crack_centre_prob = 0.5;  ///< prob. of centring the crop on a crack pixel
+  void check() const;
+};
+
+/// One augmented crop (image BGR 8U crop x crop, mask 0/1 8U).
+Sample augment(const Sample& s, const AugmentOptions& opt, std::mt19937_64& rng);
+
+/// Image normalisation stored with a model: x' = (x / 255 - mean) / std, per RGB channel.
+struct Normalization {
+  float mean[3] = {0.5f, 0.5f, 0.5f};
+  float std[3] = {0.25f, 0.25f, 0.25f};
+};
+
+}  // namespace crackscan::seg

@@ -1,0 +1,340 @@
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <filesystem>
+#include <fstream>
+
+#include "seg/dataset.h"
+#include "seg/infer.h"
+#include "seg/metrics.h"
+#include "seg/model.h"
+#include "seg/model_io.h"
+#include "seg/train.h"
+
+using namespace crackscan::seg;
+namespace fs = std::filesystem;
+
+namespace {
+
+SegModelConfig tinyConfig(const std::string& backbone = "resnet18") {
+  SegModelConfig c;
+  c.backbone = backbone;
+  c.width = 8;
+  c.aspp_channels = 16;
+  c.low_level_channels = 8;
+  c.decoder_channels = 16;
+  return c;
+}
+
+fs::path tempDir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("crackscan_seg_test_" + name + "_" +
+                                                  std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+// A synthetic crack image: grey noise with a dark diagonal line, and its mask.
+Sample syntheticSample(int w, int h, std::uint64_t seed) {
+  cv::RNG rng(seed);
+  Sample s;
+  s.image = cv::Mat(h, w, CV_8UC3);
+  rng.fill(s.image, cv::RNG::NORMAL, cv::Scalar::all(150), cv::Scalar::all(15));
+  s.mask = cv::Mat::zeros(h, w, CV_8U);
+  cv::line(s.mask, {w / 8, h / 6}, {w - w / 6, h - h / 8}, 1, 3);
+  s.image.setTo(cv::Scalar::all(60), s.mask);
+  s.name = "synthetic";
+  return s;
+}
+
+void writePair(const fs::path& root, const std::string& stem, cv::Size img, cv::Size mask,
+               bool with_mask = true) {
+  fs::create_directories(root / "images");
+  fs::create_directories(root / "masks");
+  cv::imwrite((root / "images" / (stem + ".jpg")).string(), cv::Mat(img, CV_8UC3, cv::Scalar::all(120)));
+  if (with_mask)
+    cv::imwrite((root / "masks" / (stem + ".png")).string(), cv::Mat(mask, CV_8U, cv::Scalar(0)));
+}
+
+}  // namespace
+
+TEST(SegModel, OutputShapesEachBackbone) {
+  torch::NoGradGuard ng;
+  for (const std::string b : {"resnet18", "resnet34", "resnet50", "resnet101"}) {
+    for (int os : {16, 8}) {
+      auto cfg = tinyConfig(b);
+      cfg.output_stride = os;
+      DeepLabV3Plus net(cfg);
+      net->eval();
+      const auto y = net->forward(torch::randn({2, 3, 64, 80}));
+      EXPECT_EQ(y.sizes(), (std::vector<int64_t>{2, 1, 64, 80})) << b << " OS " << os;
+    }
+  }
+}
+
+TEST(SegModel, PaperResNet101Forward) {
+  torch::NoGradGuard ng;
+  DeepLabV3Plus net(SegModelConfig::paperResNet101());
+  net->eval();
+  EXPECT_GT(parameterCount(*net), 40'000'000);  // ResNet-101 + ASPP + decoder
+  const auto y = net->forward(torch::randn({1, 3, 64, 64}));
+  EXPECT_EQ(y.sizes(), (std::vector<int64_t>{1, 1, 64, 64}));
+  EXPECT_TRUE(torch::isfinite(y).all().item<bool>());
+}
+
+TEST(SegModel, ConfigCheckNamesField) {
+  auto c = tinyConfig();
+  c.output_stride = 32;
+  try {
+    c.check();
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("output_stride"), std::string::npos);
+  }
+  c = tinyConfig("vgg");
+  EXPECT_THROW(DeepLabV3Plus{c}, std::invalid_argument);
+}
+
+TEST(SegInfer, TileOriginsCoverAxis) {
+  EXPECT_EQ(tileOrigins(100, 128, 16), std::vector<int>{0});
+  for (int n : {300, 1000, 4096}) {
+    const auto v = tileOrigins(n, 256, 64);
+    EXPECT_EQ(v.front(), 0);
+    EXPECT_EQ(v.back(), n - 256);
+    for (size_t i = 1; i < v.size(); ++i) EXPECT_LE(v[i] - v[i - 1], 256 - 64);
+  }
+}
+
+TEST(SegInfer, TiledEqualsWholeImage) {
+  // Without the image-pooling branch the network is translation-equivariant up to padding
+  // effects at tile borders, which the raised-cosine blend keeps small.
+  torch::manual_seed(3);
+  auto cfg = tinyConfig();
+  cfg.aspp_pooling = false;
+  DeepLabV3Plus net(cfg);
+  net->eval();
+  const Normalization norm;
+  const Sample s = syntheticSample(300, 236, 5);
+  PredictOptions whole;
+  whole.tile = 512;
+  PredictOptions tiled;
+  tiled.tile = 160;
+  tiled.overlap = 64;
+  tiled.tile_batch = 2;
+  const cv::Mat a = predictProbability(net, norm, s.image, whole);
+  const cv::Mat b = predictProbability(net, norm, s.image, tiled);
+  ASSERT_EQ(a.size(), s.image.size());
+  ASSERT_EQ(b.size(), s.image.size());
+  cv::Mat d;
+  cv::absdiff(a, b, d);
+  EXPECT_LT(cv::mean(d)[0], 0.01);
+  double mx = 0;
+  cv::minMaxLoc(d, nullptr, &mx);
+  EXPECT_LT(mx, 0.1);
+  // One tile covering the image is exactly the whole-image path.
+  PredictOptions one = tiled;
+  one.tile = 300;
+  one.overlap = 16;
+  cv::absdiff(a, predictProbability(net, norm, s.image, one), d);
+  cv::minMaxLoc(d, nullptr, &mx);
+  EXPECT_LT(mx, 1e-5);
+}
+
+TEST(SegInfer, DownscaleKeepsSize) {
+  DeepLabV3Plus net(tinyConfig());
+  net->eval();
+  PredictOptions o;
+  o.downscale = 2.5;
+  const cv::Mat p = predictProbability(net, Normalization{}, syntheticSample(211, 97, 1).image, o);
+  EXPECT_EQ(p.size(), cv::Size(211, 97));
+  EXPECT_EQ(p.type(), CV_32F);
+}
+
+TEST(SegMetrics, HandMadeMasks) {
+  cv::Mat t = cv::Mat::zeros(4, 4, CV_8U), p = cv::Mat::zeros(4, 4, CV_8U);
+  t(cv::Rect(0, 0, 2, 2)).setTo(255);  // 4 crack pixels
+  p(cv::Rect(1, 0, 2, 2)).setTo(1);    // 4 predicted, 2 overlap
+  SegMetrics m;
+  m.addImage(p, t);
+  EXPECT_EQ(m.total.tp, 2);
+  EXPECT_EQ(m.total.fp, 2);
+  EXPECT_EQ(m.total.fn, 2);
+  EXPECT_EQ(m.total.tn, 10);
+  EXPECT_DOUBLE_EQ(m.iou(), 2.0 / 6.0);
+  EXPECT_DOUBLE_EQ(m.total.precision(), 0.5);
+  EXPECT_DOUBLE_EQ(m.total.recall(), 0.5);
+  EXPECT_DOUBLE_EQ(m.total.f1(), 0.5);
+  // Second image: perfect, 1 crack pixel. Set IoU accumulates counts, not image means.
+  cv::Mat t2 = cv::Mat::zeros(4, 4, CV_8U);
+  t2.at<uchar>(3, 3) = 255;
+  m.addImage(t2.clone(), t2);
+  EXPECT_DOUBLE_EQ(m.iou(), 3.0 / 7.0);
+  EXPECT_DOUBLE_EQ(m.meanImageIou(), (2.0 / 6.0 + 1.0) / 2.0);
+  // Empty truth and prediction: IoU 1 for that image.
+  cv::Mat z = cv::Mat::zeros(4, 4, CV_8U);
+  BinaryConfusion c;
+  c.add(z, z);
+  EXPECT_DOUBLE_EQ(c.iou(), 1.0);
+  EXPECT_THROW(c.add(cv::Mat::zeros(3, 4, CV_8U), z), std::invalid_argument);
+}
+
+TEST(SegData, PairingAndSubset) {
+  const fs::path d = tempDir("pairing");
+  writePair(d, "b", {40, 30}, {40, 30});
+  writePair(d, "a", {40, 30}, {40, 30});
+  writePair(d, "c", {40, 30}, {40, 30});
+  const auto s = listSamples(d.string());
+  ASSERT_EQ(s.size(), 3u);
+  EXPECT_EQ(fs::path(s[0].image).stem(), "a");
+  EXPECT_EQ(fs::path(s[0].mask).filename(), "a.png");
+  const auto loaded = loadSample(s[1]);
+  EXPECT_EQ(loaded.image.size(), cv::Size(40, 30));
+  EXPECT_EQ(loaded.mask.type(), CV_8U);
+  const auto k1 = selectSubset(s, 2, 10), k2 = selectSubset(s, 2, 10);
+  ASSERT_EQ(k1.size(), 2u);
+  EXPECT_EQ(k1[0].image, k2[0].image);
+  EXPECT_EQ(k1[1].image, k2[1].image);
+  EXPECT_EQ(selectSubset(s, 10, 1).size(), 3u);
+  fs::remove_all(d);
+}
+
+TEST(SegData, MissingMaskAndSizeMismatch) {
+  const fs::path d = tempDir("bad");
+  writePair(d, "ok", {40, 30}, {40, 30});
+  writePair(d, "nomask", {40, 30}, {40, 30}, false);
+  try {
+    listSamples(d.string());
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("nomask"), std::string::npos) << e.what();
+  }
+  const fs::path d2 = tempDir("size");
+  writePair(d2, "big", {40, 30}, {20, 30});
+  const auto s = listSamples(d2.string());
+  try {
+    loadSample(s[0]);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("big.png"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(listSamples((d / "nothing").string()), std::runtime_error);
+  fs::remove_all(d);
+  fs::remove_all(d2);
+}
+
+TEST(SegData, AugmentShapesAndDeterminism) {
+  const Sample s = syntheticSample(120, 90, 2);
+  AugmentOptions o;
+  o.crop = 64;
+  std::mt19937_64 r1(7), r2(7);
+  const Sample a = augment(s, o, r1), b = augment(s, o, r2);
+  EXPECT_EQ(a.image.size(), cv::Size(64, 64));
+  EXPECT_EQ(a.mask.size(), cv::Size(64, 64));
+  double mx = 0;
+  cv::minMaxLoc(a.mask, nullptr, &mx);
+  EXPECT_LE(mx, 1.0);
+  EXPECT_EQ(cv::norm(a.image, b.image, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(a.mask, b.mask, cv::NORM_INF), 0.0);
+}
+
+TEST(SegTrain, CheckpointRoundTrip) {
+  const fs::path d = tempDir("ckpt");
+  torch::manual_seed(1);
+  DeepLabV3Plus a(tinyConfig());
+  torch::optim::AdamW opt_a(a->parameters(), torch::optim::AdamWOptions(1e-3));
+  // One step so the optimizer has state.
+  const auto x = torch::randn({2, 3, 32, 32});
+  const auto y = (torch::rand({2, 1, 32, 32}) > 0.9).to(torch::kFloat32);
+  bceDiceLoss(a->forward(x), y).backward();
+  opt_a.step();
+  CheckpointState st;
+  st.epoch = 7;
+  st.best_val_iou = 0.42;
+  st.best_epoch = 5;
+  const std::string path = (d / "c.pt").string();
+  saveCheckpoint(path, a, opt_a, st, "{}");
+  const auto rng_next = torch::rand({4});  // RNG continues after the save...
+
+  torch::manual_seed(99);
+  DeepLabV3Plus b(tinyConfig());
+  torch::optim::AdamW opt_b(b->parameters(), torch::optim::AdamWOptions(1e-3));
+  const auto st_b = loadCheckpoint(path, b, opt_b);
+  EXPECT_EQ(st_b.epoch, 7);
+  EXPECT_EQ(st_b.best_epoch, 5);
+  EXPECT_DOUBLE_EQ(st_b.best_val_iou, 0.42);
+  EXPECT_TRUE(torch::equal(torch::rand({4}), rng_next));  // ...and resumes identically
+  auto pa = a->named_parameters(), pb = b->named_parameters();
+  for (const auto& p : pa) EXPECT_TRUE(torch::equal(p.value(), pb[p.key()])) << p.key();
+  auto ba = a->named_buffers(), bb = b->named_buffers();
+  for (const auto& p : ba) EXPECT_TRUE(torch::equal(p.value(), bb[p.key()])) << p.key();
+  EXPECT_EQ(opt_b.state().size(), opt_a.state().size());
+  fs::remove_all(d);
+}
+
+TEST(SegModelIo, SaveLoadAndMismatchNamesKey) {
+  const fs::path d = tempDir("io");
+  DeepLabV3Plus a(tinyConfig());
+  Normalization n;
+  n.mean[1] = 0.4f;
+  const std::string path = (d / "m.pt").string();
+  saveModel(a, n, 0.4f, path, {{"note", "test"}});
+  auto m = loadModel(path);
+  EXPECT_FLOAT_EQ(m.threshold, 0.4f);
+  EXPECT_FLOAT_EQ(m.norm.mean[1], 0.4f);
+  EXPECT_EQ(m.meta.at("note"), "test");
+  EXPECT_TRUE(torch::equal(m.net->named_parameters()["classifier.bias"],
+                           a->named_parameters()["classifier.bias"]));
+  // Edit the JSON so the architecture no longer matches the weights.
+  nlohmann::json j;
+  std::ifstream(metaPathFor(path)) >> j;
+  j["model"]["decoder_channels"] = 24;
+  std::ofstream(metaPathFor(path)) << j.dump();
+  try {
+    loadModel(path);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("decoder."), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("shape"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(loadModel((d / "none.pt").string()), std::runtime_error);
+  fs::remove_all(d);
+}
+
+TEST(SegTrain, LossOverfitsOneImage) {
+  torch::manual_seed(0);
+  auto cfg = tinyConfig();
+  cfg.dropout = 0;
+  DeepLabV3Plus net(cfg);
+  net->train();
+  const Sample s = syntheticSample(64, 64, 4);
+  const Normalization norm;
+  const auto x = torch::cat({imageToTensor(s.image, norm), imageToTensor(s.image, norm)});
+  const auto y = torch::from_blob(const_cast<uchar*>(s.mask.data), {1, 1, 64, 64}, torch::kUInt8)
+                     .to(torch::kFloat32)
+                     .repeat({2, 1, 1, 1});
+  torch::optim::AdamW opt(net->parameters(), torch::optim::AdamWOptions(1e-2));
+  double first = 0, last = 0;
+  for (int i = 0; i < 40; ++i) {
+    opt.zero_grad();
+    auto l = bceDiceLoss(net->forward(x), y);
+    l.backward();
+    opt.step();
+    if (i == 0) first = l.item<double>();
+    last = l.item<double>();
+  }
+  EXPECT_LT(last, 0.5 * first);
+  // Train-mode fit: the crack is found.
+  torch::NoGradGuard ng;
+  const auto p = (torch::sigmoid(net->forward(x)) > 0.5).to(torch::kFloat32);
+  const double inter = (p * y).sum().item<double>(), uni = ((p + y) > 0).sum().item<double>();
+  EXPECT_GT(inter / uni, 0.5);
+}
+
+TEST(SegTrain, LossSanity) {
+  const auto t = torch::zeros({1, 1, 8, 8});
+  auto good = torch::full({1, 1, 8, 8}, -10.0), bad = torch::full({1, 1, 8, 8}, 10.0);
+  EXPECT_LT(bceDiceLoss(good, t).item<double>(), bceDiceLoss(bad, t).item<double>());
+  EXPECT_TRUE(std::isfinite(bceDiceLoss(good, t).item<double>()));
+}
