@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "app/commands.h"
+#include "app/json_util.h"
 #include "core/calibration.h"
 
 namespace crackscan::app {
@@ -45,14 +46,8 @@ void addCalibCommand(CLI::App& app) {
     j["camera"] = {{"width", k.width}, {"height", k.height}, {"fx", k.fx}, {"fy", k.fy},
                    {"cx", k.cx}, {"cy", k.cy}, {"model", toString(k.model)},
                    {"distortion", std::vector<double>(k.dist.begin(), k.dist.end())}};
-    auto mat = [](const Pose& T) {
-      std::vector<std::vector<double>> m(4, std::vector<double>(4));
-      for (int r = 0; r < 4; ++r)
-        for (int cc = 0; cc < 4; ++cc) m[r][cc] = T.matrix()(r, cc);
-      return m;
-    };
-    j["T_lidar_camera"] = mat(c.T_lidar_camera);
-    j["T_imu_lidar"] = mat(c.T_imu_lidar);
+    j["T_lidar_camera"] = poseMatrixJson(c.T_lidar_camera);
+    j["T_imu_lidar"] = poseMatrixJson(c.T_imu_lidar);
     j["camera_time_offset_s"] = c.camera_time_offset;
     if (show_json) {
       std::cout << j.dump(2) << "\n";

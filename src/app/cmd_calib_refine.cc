@@ -12,6 +12,7 @@
 #include <iostream>
 
 #include "app/commands.h"
+#include "app/json_util.h"
 #include "calib/intrinsics.h"
 #include "calib/lidar_camera.h"
 #include "calib/lidar_map.h"
@@ -24,13 +25,6 @@
 namespace crackscan::app {
 namespace fs = std::filesystem;
 namespace {
-
-nlohmann::json poseJson(const Pose& T) {
-  std::vector<std::vector<double>> m(4, std::vector<double>(4));
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) m[r][c] = T.matrix()(r, c);
-  return m;
-}
 
 void writePng(const std::string& path, const cv::Mat& img, int max_width) {
   cv::Mat out = img;
@@ -140,7 +134,7 @@ void runLidarCamera(const LidarCameraArgs& a) {
   nlohmann::json j;
   j["mode"] = map_mode ? "map" : "single-scan";
   j["frames"] = calibrator.frames().size();
-  j["T_lidar_camera_initial"] = poseJson(T_guess);
+  j["T_lidar_camera_initial"] = poseMatrixJson(T_guess);
   calib::LidarCameraResult r;
   std::optional<Calibration> truth;
   if (!a.truth.empty()) truth = loadCalibration(a.truth);
@@ -197,8 +191,8 @@ void runLidarCamera(const LidarCameraArgs& a) {
   j["evaluations"] = r.evaluations;
   j["rotation_change_deg"] = r.rotation_change_deg;
   j["translation_change_m"] = r.translation_change_m;
-  j["T_lidar_camera"] = poseJson(r.T_lidar_camera);
-  j["T_camera_lidar"] = poseJson(r.T_lidar_camera.inverse());
+  j["T_lidar_camera"] = poseMatrixJson(r.T_lidar_camera);
+  j["T_camera_lidar"] = poseMatrixJson(r.T_lidar_camera.inverse());
   if (truth) {
     j["result_rotation_error_deg"] = calib::rotationDifferenceDeg(r.T_lidar_camera, truth->T_lidar_camera);
     j["result_translation_error_m"] = calib::translationDifferenceM(r.T_lidar_camera, truth->T_lidar_camera);
