@@ -2,17 +2,22 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <iostream>
+#include <fstream>
 #include <memory>
+#include <set>
 
 #include "app/commands.h"
+#include "app/gt_frame.h"
 #include "core/atomic_file.h"
 #include "core/calibration.h"
 #include "core/progress.h"
 #include "fusion/driver.h"
 #include "fusion/normals.h"
+#include "fusion/projection_check.h"
 #include "fusion/semantic_eval.h"
 #include "io/pcd.h"
 #include "io/ply.h"
@@ -170,9 +175,9 @@ void addFuseCommand(CLI::App& app) {
   // ---------------------------------------------------------------- eval semantic
   auto* eval = evalCommand(app);
   auto* sem = eval->add_subcommand("semantic", "Crack-point precision/recall/IoU of a fused cloud against the simulator's GT");
-  static std::string sem_cloud, gt_dir, scene_arg;
-  static bool sem_json = false;
-  static double tol_mm = 0.0, ntol_mm = 10.0, class_radius_mm = 20.0, tolerant_mm = -1.0;
+  static std::string sem_cloud, gt_dir, scene_arg, sem_est;
+  static bool sem_json = false, sem_observed_only = false;
+  static double tol_mm = 0.0, ntol_mm = 10.0, class_radius_mm = 20.0, tolerant_mm = -1.0, resolvable_factor = 2.0;
   static std::vector<double> edges{0.2, 0.5, 1.0};
   sem->add_option("--cloud", sem_cloud, "fused cloud (.ply/.pcd with crack_label, view_count)")->required()->check(CLI::ExistingFile);
   sem->add_option("--gt-dir", gt_dir, "simulator output folder (cracks.json)")->required()->check(CLI::ExistingDirectory);
@@ -182,23 +187,42 @@ void addFuseCommand(CLI::App& app) {
   sem->add_option("--class-radius-mm", class_radius_mm, "[mm] assign predicted points to the nearest crack within this")
       ->capture_default_str();
   sem->add_option("--width-edges", edges, "[mm] width class edges")->capture_default_str();
+  sem->add_option("--resolvable-factor", resolvable_factor,
+                  "'resolvable' crack points: width >= this x the local point spacing")
+      ->capture_default_str();
   sem->add_option("--scene", scene_arg, "scene preset or YAML: colour error against the true albedo");
+  sem->add_option("--est-trajectory", sem_est, "trajectory of an odometry-frame cloud: moves it into the GT frame")
+      ->check(CLI::ExistingFile);
+  sem->add_flag("--observed-only", sem_observed_only,
+                "leave unobserved points out of every figure (recordings that see part of the object)");
   sem->add_flag("--json", sem_json, "JSON on stdout");
   sem->callback([] {
-    const io::PointCloud cloud = io::readCloud(sem_cloud);
+    io::PointCloud cloud = io::readCloud(sem_cloud);
+    if (!sem_est.empty()) {
+      const Pose T_gt_est = gtFromEstFrame(sem_est, gt_dir);
+      for (auto& p : cloud.xyz) p = (T_gt_est * p.cast<double>()).cast<float>();
+    }
     const auto cracks = fusion::readGtCracks((fs::path(gt_dir) / "cracks.json").string());
     std::vector<std::uint8_t> pred;
     std::vector<std::uint16_t> vc;
     fusion::labelsFromCloud(cloud, &pred, &vc);
     const double spacing = fusion::medianPointSpacing(cloud.xyz);
+    std::vector<float> local_spacing;  // at points near a crack, computed once
     auto run = [&](double tolerance_m) {
       fusion::SemanticEvalOptions o;
       o.tolerance_m = tolerance_m;
       o.normal_tolerance_m = ntol_mm * 1e-3;
       o.class_radius_m = class_radius_mm * 1e-3;
       o.width_edges_mm = edges;
+      o.resolvable_factor = resolvable_factor;
+      o.observed_only = sem_observed_only;
       const auto gt = fusion::crackGroundTruth(cloud.xyz, cracks, o);
-      return fusion::evaluateSemantic(pred, vc, gt, o);
+      if (local_spacing.empty()) {
+        std::vector<std::uint8_t> near(cloud.size());
+        for (std::size_t i = 0; i < cloud.size(); ++i) near[i] = std::isfinite(gt.nearest_width_mm[i]) ? 1 : 0;
+        local_spacing = fusion::localPointSpacing(cloud.xyz, near);
+      }
+      return fusion::evaluateSemantic(pred, vc, gt, o, local_spacing);
     };
     auto toJson = [](const fusion::SemanticMetrics& m, double tolerance_m) {
       nlohmann::json j{{"tolerance_mm", tolerance_m * 1e3}, {"points", m.points}, {"observed", m.observed},
@@ -207,15 +231,22 @@ void addFuseCommand(CLI::App& app) {
                        {"observed_only", metricsJson(m.observed_only)}};
       nlohmann::json w = nlohmann::json::array();
       for (const auto& c : m.by_width)
-        w.push_back({{"class", c.name}, {"gt_points", c.gt_points}, {"metrics", metricsJson(c.m)}});
+        w.push_back({{"class", c.name}, {"gt_points", c.gt_points}, {"median_spacing_mm", c.median_spacing_mm},
+                     {"resolvable_gt_points", c.resolvable_gt_points}, {"metrics", metricsJson(c.m)}});
       j["by_width"] = std::move(w);
+      j["resolvable"] = {{"rule", "local crack width >= factor x local point spacing"},
+                         {"factor", resolvable_factor},
+                         {"gt_points", m.resolvable_gt_points},
+                         {"metrics", metricsJson(m.resolvable)}};
+      j["median_spacing_near_cracks_mm"] = m.median_spacing_near_cracks_mm;
       return j;
     };
     const fusion::SemanticMetrics strict = run(tol_mm * 1e-3);
     const double tol2 = tolerant_mm >= 0 ? tolerant_mm * 1e-3 : spacing;
     const fusion::SemanticMetrics tolerant = run(tol2);
     nlohmann::json j{{"cloud", sem_cloud}, {"gt_dir", gt_dir}, {"cracks", cracks.size()},
-                     {"median_point_spacing_mm", spacing * 1e3}, {"strict", toJson(strict, tol_mm * 1e-3)},
+                     {"median_point_spacing_mm", spacing * 1e3}, {"observed_only", sem_observed_only},
+                     {"strict", toJson(strict, tol_mm * 1e-3)},
                      {"tolerant", toJson(tolerant, tol2)}};
     if (!scene_arg.empty()) {
       std::vector<std::array<std::uint8_t, 3>> rgb(cloud.size(), {0, 0, 0});
@@ -240,7 +271,11 @@ void addFuseCommand(CLI::App& app) {
                 << " %)\n";
       for (const auto& c : m.by_width)
         std::cout << "  " << c.name << ": GT " << c.gt_points << ", IoU " << c.m.iou << ", P " << c.m.precision
-                  << ", R " << c.m.recall << "\n";
+                  << ", R " << c.m.recall << ", local spacing " << c.median_spacing_mm << " mm, resolvable GT "
+                  << c.resolvable_gt_points << "\n";
+      std::cout << "  resolvable (width >= " << resolvable_factor << " x local spacing): GT " << m.resolvable_gt_points
+                << ", IoU " << m.resolvable.iou << ", P " << m.resolvable.precision << ", R " << m.resolvable.recall
+                << " (spacing near cracks " << m.median_spacing_near_cracks_mm << " mm)\n";
     };
     std::cout << "median point spacing " << spacing * 1e3 << " mm\n";
     print("strict", strict, tol_mm * 1e-3);
@@ -249,6 +284,114 @@ void addFuseCommand(CLI::App& app) {
       std::cout << "colour MAE " << j["colour"]["mae_255"].get<double>() << " (after gain "
                 << j["colour"]["mae_after_gain_255"].get<double>() << ") over " << j["colour"]["points"].get<std::size_t>()
                 << " points\n";
+  });
+
+  // ---------------------------------------------------------------- eval projection
+  auto* proj = eval->add_subcommand(
+      "projection", "Projection consistency: reference stations projected with the fused keyframes' poses vs the true crack centre line");
+  static std::string pj_images, pj_gt, pj_calib, pj_est, pj_scene;
+  static bool pj_json = false;
+  static double pj_half_mm = 20.0;
+  proj->add_option("--images-json", pj_images, "images.json of `crackscan fuse` (keyframe poses)")->required()->check(CLI::ExistingFile);
+  proj->add_option("--gt-dir", pj_gt, "simulator output (stations.csv, cracks.json, gt_camera.tum, calibration.yaml)")
+      ->required()->check(CLI::ExistingDirectory);
+  proj->add_option("--calib", pj_calib, "calibration of the fused images (default: GT_DIR/calibration.yaml)")->check(CLI::ExistingFile);
+  proj->add_option("--est-trajectory", pj_est, "the trajectory fusion used, if in the odometry frame (moves poses into the GT frame)")
+      ->check(CLI::ExistingFile);
+  proj->add_option("--scene", pj_scene, "scene preset or YAML: stations hidden behind other surfaces are not counted");
+  proj->add_option("--line-half-length-mm", pj_half_mm, "[mm] centre-line piece around the station")->capture_default_str();
+  proj->add_flag("--json", pj_json, "JSON on stdout");
+  proj->callback([] {
+    const fs::path gt(pj_gt);
+    const Calibration calib = loadCalibration(pj_calib.empty() ? (gt / "calibration.yaml").string() : pj_calib);
+    const auto stations = fusion::readStations((gt / "stations.csv").string());
+    const auto cracks = fusion::readGtCracks((gt / "cracks.json").string());
+    const Trajectory truth = io::readTum((gt / "gt_camera.tum").string());
+    const Pose T_gt_est = pj_est.empty() ? Pose::Identity() : gtFromEstFrame(pj_est, pj_gt);
+    nlohmann::json ij;
+    {
+      std::ifstream f(pj_images);
+      try {
+        f >> ij;
+      } catch (const std::exception& e) {
+        throw std::runtime_error(pj_images + ": not JSON (" + e.what() + ")");
+      }
+    }
+    std::vector<fusion::CheckView> views;
+    std::size_t no_truth = 0;
+    for (const auto& e : ij.at("images")) {
+      if (e.value("status", "") != "fused" || !e.contains("T_world_camera")) continue;
+      const std::string stamp = e.at("stamp").get<std::string>();
+      // "<s>.<6 decimals>": whole microseconds (a double round trip can land 1 ns before the pose).
+      const auto dot = stamp.find('.');
+      const TimeNs t = std::stoll(stamp.substr(0, dot)) * kNsPerSecond +
+                       (dot == std::string::npos ? 0 : std::stoll((stamp.substr(dot + 1) + "000000").substr(0, 6)) * 1000);
+      const auto T_true = truth.tryAt(t);
+      if (!T_true) {
+        ++no_truth;
+        continue;
+      }
+      const auto& jt = e["T_world_camera"]["t"];
+      const auto& jq = e["T_world_camera"]["q_xyzw"];
+      const Pose T_est = makePose(Quat(jq[3].get<double>(), jq[0].get<double>(), jq[1].get<double>(), jq[2].get<double>()),
+                                  Vec3(jt[0].get<double>(), jt[1].get<double>(), jt[2].get<double>()));
+      views.push_back({stamp, T_gt_est * T_est, *T_true});
+    }
+    fusion::StationVisibility visible;
+    std::shared_ptr<sim::Scene> scene;
+    if (!pj_scene.empty()) {
+      std::error_code ec;
+      sim::SceneSpec spec = fs::is_regular_file(pj_scene, ec) ? sim::loadSceneSpec(pj_scene) : sim::presetScene(pj_scene);
+      scene = std::make_shared<sim::Scene>(std::make_shared<sim::SceneSpec>(spec));
+      visible = [scene](const fusion::Station& st, const Pose& T) {
+        const Vec3 o = T.translation(), d = st.p_world - o;
+        const double dist = d.norm();
+        const auto hit = scene->raycast({o, d / dist}, 1e-6, dist + 0.01);
+        return hit && hit->t > dist - 0.002;  // the first surface hit is the station's
+      };
+    }
+    fusion::ProjectionCheckOptions po;
+    po.line_half_length_m = pj_half_mm * 1e-3;
+    const auto obs = fusion::checkProjections(stations, cracks, views, calib.camera, po, visible);
+    std::vector<double> line, point;
+    std::size_t within1 = 0;
+    for (const auto& o : obs) {
+      line.push_back(o.line_px);
+      point.push_back(o.point_px);
+      within1 += o.line_px <= 1.0;
+    }
+    auto dist = [](std::vector<double> v) {
+      nlohmann::json j{{"n", v.size()}};
+      if (v.empty()) return j;
+      std::sort(v.begin(), v.end());
+      j["median"] = v[v.size() / 2];
+      j["p95"] = v[std::min(v.size() - 1, static_cast<std::size_t>(0.95 * v.size()))];
+      j["max"] = v.back();
+      return j;
+    };
+    std::set<int> seen;
+    for (const auto& o : obs) seen.insert(o.station);
+    const nlohmann::json j{{"images_json", pj_images},
+                           {"keyframes", views.size()},
+                           {"keyframes_without_truth", no_truth},
+                           {"stations", stations.size()},
+                           {"stations_seen", seen.size()},
+                           {"observations", obs.size()},
+                           {"occlusion_test", !pj_scene.empty()},
+                           {"line_px", dist(line)},
+                           {"point_px", dist(point)},
+                           {"within_1px_fraction", obs.empty() ? 0.0 : static_cast<double>(within1) / obs.size()}};
+    if (pj_json) {
+      std::cout << j.dump(2) << "\n";
+      return;
+    }
+    std::cout << fmt::format("{} keyframes, {} of {} stations seen, {} station-keyframe pairs\n", views.size(),
+                             seen.size(), stations.size(), obs.size());
+    if (!obs.empty())
+      std::cout << fmt::format("distance to the true centre line [px]: median {:.3f}, 95 % {:.3f}, max {:.3f}; "
+                               "{:.1f} % within 1 px\n",
+                               j["line_px"]["median"].get<double>(), j["line_px"]["p95"].get<double>(),
+                               j["line_px"]["max"].get<double>(), 100.0 * j["within_1px_fraction"].get<double>());
   });
 }
 

@@ -7,12 +7,12 @@ target_include_directories(crackscan_qhull SYSTEM INTERFACE ${CRACKSCAN_QHULL_IN
 target_link_libraries(crackscan_qhull INTERFACE ${CRACKSCAN_QHULL_R_LIBRARY})
 
 crackscan_add_library(crackscan_fusion
-  SOURCES options.cc visibility.cc normals.cc fusion.cc poses.cc driver.cc semantic_eval.cc
+  SOURCES options.cc visibility.cc normals.cc fusion.cc poses.cc driver.cc semantic_eval.cc projection_check.cc
   DEPS crackscan_core crackscan_io opencv_core opencv_imgproc opencv_imgcodecs TBB::tbb nlohmann_json::nlohmann_json)
 target_link_libraries(crackscan_fusion PRIVATE crackscan_qhull)
 
 crackscan_add_test(fusion_test
-  SOURCES fusion_test.cc visibility_test.cc eval_test.cc
+  SOURCES fusion_test.cc visibility_test.cc eval_test.cc projection_check_test.cc
   DEPS crackscan_fusion opencv_imgcodecs)
 
 if(CRACKSCAN_BUILD_BENCHMARKS)

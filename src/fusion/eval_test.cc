@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -118,6 +119,47 @@ TEST(SemanticEval, ColourError) {
   EXPECT_NEAR(e.gain[0], 0.5, 1e-9);
   EXPECT_NEAR(e.mae_after_gain, 0.0, 1e-9);
   EXPECT_GT(e.mae, 50.0);
+}
+
+TEST(SemanticEval, ResolvableCracksAndLocalSpacingByWidthClass) {
+  const GtCrack c = straightCrack();  // 0.1 -> 1.5 mm over 0.2 m
+  std::vector<Eigen::Vector3f> pts;
+  const float s = 0.00025f;  // 0.25 mm grid
+  for (int i = 0; i <= 800; ++i)
+    for (int j = -12; j <= 12; ++j) pts.emplace_back(s * i, s * j, 0.f);
+  SemanticEvalOptions o;
+  const PointGroundTruth gt = crackGroundTruth(pts, {c}, o);
+  std::vector<std::uint8_t> near(pts.size());
+  for (std::size_t k = 0; k < pts.size(); ++k) near[k] = std::isfinite(gt.nearest_width_mm[k]) ? 1 : 0;
+  const std::vector<float> spacing = localPointSpacing(pts, near);
+  // Predict only the cracks wider than 0.5 mm (= 2 x the spacing): perfect on the resolvable ones.
+  std::vector<std::uint8_t> pred(pts.size());
+  for (std::size_t k = 0; k < pts.size(); ++k) pred[k] = gt.is_crack[k] && gt.nearest_width_mm[k] >= 0.5f;
+  const SemanticMetrics m = evaluateSemantic(pred, {}, gt, o, spacing);
+  // A regular grid of spacing s: sqrt(pi r_16^2 / 16) with r_16 = 2 s (edges of the strip excepted).
+  EXPECT_NEAR(m.median_spacing_near_cracks_mm, 1e3 * s * std::sqrt(3.14159265 * 4 / 16), 0.03);
+  for (const auto& w : m.by_width)
+    if (w.gt_points > 0) EXPECT_GT(w.median_spacing_mm, 0.15) << w.name;
+  EXPECT_GT(m.resolvable_gt_points, 0u);
+  EXPECT_LT(m.resolvable_gt_points, m.gt_crack_points);
+  EXPECT_GT(m.resolvable.iou, 0.97);  // a few points between 0.44 and 0.5 mm count as resolvable
+  EXPECT_LT(m.all.iou, 0.95);
+  // Without spacing there is no resolvable figure.
+  const SemanticMetrics none = evaluateSemantic(pred, {}, gt, o);
+  EXPECT_EQ(none.resolvable_gt_points, 0u);
+  EXPECT_THROW(evaluateSemantic(pred, {}, gt, o, std::vector<float>(3, 0.f)), std::invalid_argument);
+  // Only the first half seen: observed_only leaves the rest out of every figure.
+  std::vector<std::uint16_t> vc(pts.size());
+  for (std::size_t k = 0; k < pts.size(); ++k) vc[k] = pts[k].x() < 0.1f ? 2 : 0;
+  SemanticEvalOptions oo = o;
+  oo.observed_only = true;
+  const SemanticMetrics half = evaluateSemantic(pred, vc, gt, oo, spacing);
+  EXPECT_LT(half.gt_crack_points, m.gt_crack_points);
+  EXPECT_EQ(half.all.fn + half.all.tp, half.gt_crack_points);
+  EXPECT_NEAR(half.observed_fraction, 0.5, 0.01);
+  std::size_t gt_seen = 0;
+  for (std::size_t k = 0; k < pts.size(); ++k) gt_seen += gt.is_crack[k] && vc[k] > 0;
+  EXPECT_EQ(half.gt_crack_points, gt_seen);
 }
 
 }  // namespace

@@ -12,6 +12,8 @@
 #include <stdexcept>
 #include <unordered_map>
 
+#include "fusion/normals.h"
+
 namespace crackscan::fusion {
 namespace {
 
@@ -78,6 +80,7 @@ void SemanticEvalOptions::check() const {
   req(tolerance_m >= 0, "tolerance_m", "must not be negative");
   req(normal_tolerance_m > 0, "normal_tolerance_m", "must be positive");
   req(class_radius_m > 0, "class_radius_m", "must be positive");
+  req(resolvable_factor > 0, "resolvable_factor", "must be positive");
   req(std::is_sorted(width_edges_mm.begin(), width_edges_mm.end()), "width_edges_mm", "must be increasing");
 }
 
@@ -156,9 +159,13 @@ void BinaryMetrics::finalize() {
 }
 
 SemanticMetrics evaluateSemantic(const std::vector<std::uint8_t>& pred, const std::vector<std::uint16_t>& view_count,
-                                 const PointGroundTruth& gt, const SemanticEvalOptions& o) {
+                                 const PointGroundTruth& gt, const SemanticEvalOptions& o,
+                                 const std::vector<float>& spacing) {
   o.check();
   const std::size_t n = pred.size();
+  if (!spacing.empty() && spacing.size() != n)
+    throw std::invalid_argument("evaluateSemantic: " + std::to_string(spacing.size()) + " spacings for " +
+                                std::to_string(n) + " points");
   if (gt.is_crack.size() != n || (!view_count.empty() && view_count.size() != n))
     throw std::invalid_argument("evaluateSemantic: " + std::to_string(n) + " predictions but " +
                                 std::to_string(gt.is_crack.size()) + " ground-truth points and " +
@@ -178,6 +185,14 @@ SemanticMetrics evaluateSemantic(const std::vector<std::uint8_t>& pred, const st
   WidthClassMetrics none;
   none.name = "none";
   none.lo_mm = none.hi_mm = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::vector<float>> class_spacing(m.by_width.size() + 1);
+  std::vector<float> near_spacing;
+  auto classIndex = [&](float w) -> std::size_t {
+    if (!std::isfinite(w)) return m.by_width.size();
+    for (std::size_t c = 0; c < m.by_width.size(); ++c)
+      if (w >= m.by_width[c].lo_mm && w < m.by_width[c].hi_mm) return c;
+    return m.by_width.size() - 1;
+  };
   auto classOf = [&](float w) -> WidthClassMetrics& {
     if (!std::isfinite(w)) return none;
     for (auto& c : m.by_width)
@@ -186,6 +201,7 @@ SemanticMetrics evaluateSemantic(const std::vector<std::uint8_t>& pred, const st
   };
   for (std::size_t i = 0; i < n; ++i) {
     const bool obs = view_count.empty() || view_count[i] > 0;
+    if (o.observed_only && !obs) continue;
     const bool p = pred[i] != 0 && obs, g = gt.is_crack[i] != 0;
     m.observed += obs;
     m.gt_crack_points += g;
@@ -205,14 +221,62 @@ SemanticMetrics evaluateSemantic(const std::vector<std::uint8_t>& pred, const st
       else if (p) ++c.m.fp;
       else ++c.m.fn;
     }
+    if (!spacing.empty() && std::isfinite(spacing[i]) && std::isfinite(gt.nearest_width_mm[i])) {
+      near_spacing.push_back(spacing[i]);
+      const bool resolvable = 1e-3 * gt.nearest_width_mm[i] >= o.resolvable_factor * spacing[i];
+      if (g) {
+        class_spacing[classIndex(gt.nearest_width_mm[i])].push_back(spacing[i]);
+        if (resolvable) {
+          ++m.resolvable_gt_points;
+          ++classOf(gt.nearest_width_mm[i]).resolvable_gt_points;
+        }
+      }
+      if (resolvable && (g || p)) {
+        if (p && g) ++m.resolvable.tp;
+        else if (p) ++m.resolvable.fp;
+        else ++m.resolvable.fn;
+      }
+    }
   }
+  auto median = [](std::vector<float>& v) {
+    if (v.empty()) return 0.0;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return static_cast<double>(v[v.size() / 2]);
+  };
+  for (std::size_t c = 0; c < m.by_width.size(); ++c) m.by_width[c].median_spacing_mm = 1e3 * median(class_spacing[c]);
+  m.median_spacing_near_cracks_mm = 1e3 * median(near_spacing);
+  m.resolvable.finalize();
   m.all.finalize();
   m.observed_only.finalize();
   for (auto& c : m.by_width) c.m.finalize();
   none.m.finalize();
   m.by_width.push_back(none);
+  if (o.observed_only) {  // observed_fraction keeps its meaning: of all points
+    m.observed = 0;
+    for (std::size_t i = 0; i < n; ++i) m.observed += view_count.empty() || view_count[i] > 0;
+  }
   m.observed_fraction = n > 0 ? static_cast<double>(m.observed) / static_cast<double>(n) : 0.0;
   return m;
+}
+
+std::vector<float> localPointSpacing(const std::vector<Eigen::Vector3f>& xyz, const std::vector<std::uint8_t>& where,
+                                     int k) {
+  if (where.size() != xyz.size()) throw std::invalid_argument("localPointSpacing: mask size differs from the cloud");
+  if (k < 1) throw std::invalid_argument("localPointSpacing: k must be >= 1");
+  std::vector<float> out(xyz.size(), std::numeric_limits<float>::quiet_NaN());
+  if (xyz.size() <= static_cast<std::size_t>(k)) return out;
+  const VoxelNeighbours nb(xyz, k);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, xyz.size(), 2048), [&](const tbb::blocked_range<std::size_t>& r) {
+    std::vector<std::uint32_t> idx;
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      if (!where[i]) continue;
+      nb.knn(i, k, &idx);
+      if (idx.size() < static_cast<std::size_t>(k)) continue;
+      const double rk = (xyz[idx.back()] - xyz[i]).norm();
+      out[i] = static_cast<float>(std::sqrt(3.14159265358979323846 * rk * rk / k));
+    }
+  });
+  return out;
 }
 
 void labelsFromCloud(const io::PointCloud& cloud, std::vector<std::uint8_t>* predicted,

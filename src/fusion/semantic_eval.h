@@ -38,6 +38,12 @@ struct SemanticEvalOptions {
   /// Predicted crack points are assigned the width class of the nearest crack within this [m]
   /// (for per-class precision); farther ones count in the class "none".
   double class_radius_m = 0.02;
+  /// "Resolvable" crack points: local crack width >= this x the local point spacing (issue 7's
+  /// target class); needs per-point spacing (localPointSpacing).
+  double resolvable_factor = 2.0;
+  /// Leave unobserved points (view_count 0) out of every figure (a short recording that sees only
+  /// part of the object); `all` then equals `observed_only`.
+  bool observed_only = false;
   void check() const;
 };
 
@@ -63,6 +69,8 @@ struct WidthClassMetrics {
   double lo_mm = 0, hi_mm = 0;
   std::size_t gt_points = 0;
   BinaryMetrics m;   ///< tp/fn from the GT points of this class, fp from predicted points assigned to it
+  double median_spacing_mm = 0;  ///< median local point spacing at the class's GT points (0 = unknown)
+  std::size_t resolvable_gt_points = 0;  ///< GT points whose width >= resolvable_factor x local spacing
 };
 
 struct ColourError {
@@ -77,13 +85,25 @@ struct SemanticMetrics {
   double observed_fraction = 0;
   BinaryMetrics all;             ///< over all points (unobserved points count as predicted non-crack)
   BinaryMetrics observed_only;   ///< over observed points only
+  /// Over points whose (nearest) crack is >= resolvable_factor x the local point spacing wide:
+  /// GT points there, and predicted points assigned to such a crack (empty without spacing).
+  BinaryMetrics resolvable;
+  std::size_t resolvable_gt_points = 0;
+  double median_spacing_near_cracks_mm = 0;
   std::vector<WidthClassMetrics> by_width;
   std::optional<ColourError> colour;
 };
 
-/// predicted: crack_label per point; view_count: 0 = unobserved (may be empty: all observed).
+/// predicted: crack_label per point; view_count: 0 = unobserved (may be empty: all observed);
+/// local_spacing_m: per point (NaN = unknown; may be empty: no resolvable / spacing figures).
 SemanticMetrics evaluateSemantic(const std::vector<std::uint8_t>& predicted, const std::vector<std::uint16_t>& view_count,
-                                 const PointGroundTruth& gt, const SemanticEvalOptions& options);
+                                 const PointGroundTruth& gt, const SemanticEvalOptions& options,
+                                 const std::vector<float>& local_spacing_m = {});
+
+/// Local point spacing [m] at the points with `where` set (NaN elsewhere): sqrt(pi r_k^2 / k) with
+/// r_k the distance to the k-th nearest neighbour (a regular grid of spacing s gives ~0.9 s).
+std::vector<float> localPointSpacing(const std::vector<Eigen::Vector3f>& xyz, const std::vector<std::uint8_t>& where,
+                                     int k = 16);
 
 /// Reads crack_label (or crack_prob >= 0.5) and view_count from a fused cloud.
 void labelsFromCloud(const io::PointCloud& cloud, std::vector<std::uint8_t>* predicted,

@@ -1,12 +1,12 @@
 # lio: LiDAR-inertial odometry (iterated error-state Kalman filter, FAST-LIO2 method, clean-room).
 find_package(TBB REQUIRED)
 crackscan_add_library(crackscan_lio
-  SOURCES options.cc voxel_map.cc plane.cc state.cc odometry.cc trajectory_eval.cc outputs.cc
+  SOURCES options.cc voxel_map.cc plane.cc state.cc odometry.cc trajectory_eval.cc outputs.cc trajectory_map.cc
   DEPS crackscan_core crackscan_io TBB::tbb nlohmann_json::nlohmann_json)
 # Test support: an analytic room scene and rig (independent of src/sim).
 crackscan_add_library(crackscan_lio_synthetic SOURCES synthetic.cc DEPS crackscan_lio)
 crackscan_add_test(lio_test
-  SOURCES voxel_map_test.cc plane_test.cc state_test.cc trajectory_eval_test.cc odometry_test.cc outputs_test.cc
+  SOURCES voxel_map_test.cc plane_test.cc state_test.cc trajectory_eval_test.cc odometry_test.cc outputs_test.cc trajectory_map_test.cc
   DEPS crackscan_lio crackscan_lio_synthetic)
 if(CRACKSCAN_BUILD_BENCHMARKS)
   add_executable(lio_bench lio_bench.cc)

@@ -36,6 +36,8 @@ const char* toString(ScanStatus s) {
     case ScanStatus::kSkippedAfterImu: return "skipped_after_imu";
     case ScanStatus::kSkippedOutOfOrder: return "skipped_out_of_order";
     case ScanStatus::kSkippedEmpty: return "skipped_empty";
+    case ScanStatus::kFromTrajectory: return "from_trajectory";
+    case ScanStatus::kSkippedOutsideTrajectory: return "skipped_outside_trajectory";
   }
   return "unknown";
 }
@@ -248,6 +250,12 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   std::vector<Vec3> upd_world(upd.size());
   for (std::size_t i = 0; i < upd.size(); ++i) upd_world[i] = R_wl * upd[i] + t_wl;
   map_.insert(upd_world);
+  // Local-map window: drop cells far from the LiDAR once it moved local_map_update_m (bounded memory).
+  if (o_.local_map_radius_m > 0 && (!have_window_ || (t_wl - window_center_).norm() >= o_.local_map_update_m)) {
+    report_.local_map_evictions += map_.removeFarther(t_wl, o_.local_map_radius_m);
+    window_center_ = t_wl;
+    have_window_ = true;
+  }
   st.map_points = map_.size();
 
   if (o_.keep_dense_points) {
@@ -423,6 +431,21 @@ void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st) 
   st.degenerate = es6.eigenvalues()(0) < o_.degeneracy_min_eig;
 }
 
+void addRunWarnings(RunReport& r) {
+  if (r.skipped_before_imu)
+    r.warnings.push_back(std::to_string(r.skipped_before_imu) +
+                                  " scan(s) before the IMU data (or its initialisation window) skipped");
+  if (r.skipped_after_imu)
+    r.warnings.push_back(std::to_string(r.skipped_after_imu) + " scan(s) after the IMU data skipped");
+  if (r.imu_gaps)
+    r.warnings.push_back(std::to_string(r.imu_gaps) + " IMU gap(s), longest " +
+                                  std::to_string(r.max_imu_gap_s) + " s, bridged with bounded steps");
+  if (r.scans_degenerate)
+    r.warnings.push_back(std::to_string(r.scans_degenerate) + " ill-conditioned update(s)");
+  if (r.scans_no_update)
+    r.warnings.push_back(std::to_string(r.scans_no_update) + " scan(s) with too few matches (IMU only)");
+}
+
 OdometryResult runOdometry(const std::vector<LidarScan>& scans, const std::vector<ImuSample>& imu,
                            const Pose& T_imu_lidar, const LioOptions& options,
                            const ProgressCallback& progress) {
@@ -450,18 +473,7 @@ OdometryResult runOdometry(const std::vector<LidarScan>& scans, const std::vecto
   res.report = lio.report();
   if (!res.lidar_trajectory.empty())
     res.report.data_duration_s = toSeconds(res.lidar_trajectory.endTime() - res.lidar_trajectory.startTime());
-  if (res.report.skipped_before_imu)
-    res.report.warnings.push_back(std::to_string(res.report.skipped_before_imu) +
-                                  " scan(s) before the IMU data (or its initialisation window) skipped");
-  if (res.report.skipped_after_imu)
-    res.report.warnings.push_back(std::to_string(res.report.skipped_after_imu) + " scan(s) after the IMU data skipped");
-  if (res.report.imu_gaps)
-    res.report.warnings.push_back(std::to_string(res.report.imu_gaps) + " IMU gap(s), longest " +
-                                  std::to_string(res.report.max_imu_gap_s) + " s, bridged with bounded steps");
-  if (res.report.scans_degenerate)
-    res.report.warnings.push_back(std::to_string(res.report.scans_degenerate) + " ill-conditioned update(s)");
-  if (res.report.scans_no_update)
-    res.report.warnings.push_back(std::to_string(res.report.scans_no_update) + " scan(s) with too few matches (IMU only)");
+  addRunWarnings(res.report);
   return res;
 }
 

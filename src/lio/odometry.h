@@ -27,6 +27,8 @@ enum class ScanStatus {
   kSkippedAfterImu,   ///< scan ends after the last IMU sample
   kSkippedOutOfOrder, ///< scan end not after the previous scan end
   kSkippedEmpty,      ///< no point left after the range filter
+  kFromTrajectory,    ///< pose from a handed-in trajectory (no filter; lio/trajectory_map.h)
+  kSkippedOutsideTrajectory,  ///< the scan ends outside the handed-in trajectory
 };
 const char* toString(ScanStatus s);
 
@@ -79,6 +81,9 @@ struct RunReport {
   double max_imu_gap_s = 0;
   std::size_t imu_out_of_order = 0;
   std::size_t scans_without_point_times = 0;
+  std::size_t skipped_outside_trajectory = 0;  ///< handed-in trajectory: scans ending outside it
+  std::size_t points_outside_trajectory = 0;   ///< handed-in trajectory: points dropped
+  std::size_t local_map_evictions = 0;         ///< map points dropped by the local-map window
   std::vector<std::string> warnings;
   double total_time_s = 0;       ///< [s] processing wall time
   double total_cpu_s = 0;        ///< [s] process CPU time (all threads)
@@ -132,7 +137,12 @@ class LidarInertialOdometry {
   RunReport report_;
   bool have_prev_scan_ = false;
   double prev_end_ = 0;
+  bool have_window_ = false;
+  Vec3 window_center_ = Vec3::Zero();  // LiDAR position at the last local-map eviction
 };
+
+/// Appends the run-level warnings (skipped scans, IMU gaps, ill-conditioned updates) to r.warnings.
+void addRunWarnings(RunReport& r);
 
 /// Everything a run produces (the CLI writes it through lio/outputs.h).
 struct OdometryResult {

@@ -160,6 +160,37 @@ TEST(Odometry, AccelerometerInG) {
   EXPECT_LT(ev.ate_raw.rmse_m, 0.02);
 }
 
+TEST(Odometry, LocalMapWindowEvictsFarCells) {
+  synthetic::MotionSpec ms;
+  ms.duration_s = 3.0;
+  synthetic::RigSpec rig;
+  rig.azimuth_steps = 1000;
+  const SimData d = simulate(synthetic::roomScene(), ms, rig);
+  LioOptions o = testOptions();
+  o.max_range_m = 4.0;
+  o.local_map_radius_m = 4.0;
+  o.local_map_update_m = 0.1;
+  LidarInertialOdometry lio(o, rig.T_imu_lidar);
+  for (const auto& s : d.imu) lio.addImu(s);
+  Vec3 last_lidar = Vec3::Zero();
+  std::vector<StampedPose> poses;
+  for (std::size_t i = 0; i < d.scans.size(); ++i) {
+    const ScanOutput out = lio.processScan(d.scans[i], i);
+    if (!out.has_pose) continue;
+    last_lidar = (out.T_world_imu.T * rig.T_imu_lidar).translation();
+    poses.push_back(out.T_world_imu);
+  }
+  EXPECT_GT(lio.report().local_map_evictions, 0u);
+  // Nothing older than one re-centring survives outside radius + cell diagonal + update step.
+  const double bound = o.local_map_radius_m + std::sqrt(3.0) * lio.map().cellSize() + o.local_map_update_m + 0.2;
+  for (const auto& p : lio.map().points()) ASSERT_LT((p - last_lidar).norm(), bound);
+  // The window must not hurt the estimate here.
+  const auto ev = evaluateTrajectory(Trajectory(poses), d.gt_first_imu);
+  EXPECT_LT(ev.ate_raw.rmse_m, 0.02);
+  o.local_map_radius_m = 2.0;  // smaller than the range: the scan would leave the window
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+}
+
 TEST(Odometry, BadOptionsThrow) {
   LioOptions o;
   o.map_cell_m = 0.001;

@@ -14,7 +14,7 @@ void require(bool ok, const char* field, const char* what) {
 // One list of the fields so the YAML reader cannot miss one.
 #define CRACKSCAN_LIO_FIELDS(X)                                                              \
   X(blind_m) X(max_range_m) X(point_stride) X(scan_voxel_m) X(max_update_points)           \
-  X(map_voxel_m) X(map_cell_m) X(map_voxel_average) X(knn) X(plane_threshold_m) X(plane_max_neighbor_m) X(plane_min_spread_m)         \
+  X(map_voxel_m) X(map_cell_m) X(map_voxel_average) X(local_map_radius_m) X(local_map_update_m) X(knn) X(plane_threshold_m) X(plane_max_neighbor_m) X(plane_min_spread_m)         \
   X(residual_gate_factor) X(max_residual_m) X(point_sigma_m) X(max_iterations)             \
   X(converge_rot_deg) X(converge_trans_m) X(research_trans_m) X(min_points_update)         \
   X(gyro_noise) X(acc_noise) X(gyro_bias_walk) X(acc_bias_walk) X(init_duration_s)         \
@@ -35,6 +35,10 @@ void LioOptions::Check() const {
   require(map_voxel_m > 0, "map_voxel_m", "must be > 0 [m]");
   require(map_cell_m >= map_voxel_m, "map_cell_m", "must be >= map_voxel_m [m]");
   require(map_voxel_average >= 1 && map_voxel_average <= 65535, "map_voxel_average", "must be in [1, 65535]");
+  require(local_map_radius_m >= 0, "local_map_radius_m", "must be >= 0 [m] (0 = keep the whole map)");
+  require(local_map_radius_m == 0 || local_map_radius_m >= max_range_m, "local_map_radius_m",
+          "must be >= max_range_m [m] (or 0): the scan must stay inside the window");
+  require(local_map_update_m > 0, "local_map_update_m", "must be > 0 [m]");
   require(knn >= 3 && knn <= 32, "knn", "must be in [3, 32]");
   require(plane_threshold_m > 0, "plane_threshold_m", "must be > 0 [m]");
   require(plane_max_neighbor_m > 0, "plane_max_neighbor_m", "must be > 0 [m]");

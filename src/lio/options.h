@@ -17,6 +17,8 @@ struct LioOptions {
   double map_voxel_m = 0.02;     ///< [m] map resolution (one point kept per voxel)
   double map_cell_m = 0.08;      ///< [m] hash cell used for the kNN search (>= map_voxel_m)
   int map_voxel_average = 20;    ///< a map voxel holds the running mean of its first n points
+  double local_map_radius_m = 30.0;  ///< [m] map cells farther from the LiDAR are dropped (local-map window; 0 = keep all)
+  double local_map_update_m = 1.0;   ///< [m] the window is re-centred when the LiDAR moved this far
 
   // --- point-to-plane measurement
   int knn = 5;                          ///< neighbours of the plane fit (FAST-LIO: 5)

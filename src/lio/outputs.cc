@@ -1,5 +1,6 @@
 #include "lio/outputs.h"
 
+#include <cstring>
 #include <iomanip>
 #include <sstream>
 #include <stdexcept>
@@ -79,6 +80,9 @@ nlohmann::json toJson(const RunReport& r) {
           {"max_imu_gap_s", r.max_imu_gap_s},
           {"imu_out_of_order", r.imu_out_of_order},
           {"scans_without_point_times", r.scans_without_point_times},
+          {"skipped_outside_trajectory", r.skipped_outside_trajectory},
+          {"points_outside_trajectory", r.points_outside_trajectory},
+          {"local_map_evictions", r.local_map_evictions},
           {"warnings", r.warnings},
           {"total_time_s", r.total_time_s},
           {"total_cpu_s", r.total_cpu_s},
@@ -103,7 +107,67 @@ io::PointCloud denseCloud(const OdometryResult& r) {
   return c;
 }
 
-OutputFiles writeOdometryOutputs(const std::string& dir, const OdometryResult& result, const std::string& map_ext) {
+DenseMapWriter::DenseMapWriter(std::string path, std::string ext) : path_(std::move(path)), ext_(std::move(ext)) {
+  if (ext_ != "pcd" && ext_ != "ply")
+    throw std::invalid_argument("DenseMapWriter: format must be pcd or ply, got '" + ext_ + "'");
+  body_path_ = path_ + ".body.tmp";
+  body_ = std::fopen(body_path_.c_str(), "wb");
+  if (!body_) throw std::runtime_error("cannot write " + body_path_);
+}
+
+DenseMapWriter::~DenseMapWriter() {
+  if (body_) {
+    std::fclose(body_);
+    std::remove(body_path_.c_str());
+  }
+}
+
+void DenseMapWriter::add(const DensePoints& d, std::uint32_t scan) {
+  if (!body_) throw std::logic_error("DenseMapWriter::add after close()");
+  constexpr std::size_t kRow = 12 + 4 + 4 + 8;  // xyz, intensity, scan, time (io's alphabetical order)
+  std::vector<unsigned char> buf(kRow * d.p_world.size());
+  for (std::size_t i = 0; i < d.p_world.size(); ++i) {
+    unsigned char* r = buf.data() + i * kRow;
+    std::memcpy(r, d.p_world[i].data(), 12);
+    std::memcpy(r + 12, &d.intensity[i], 4);
+    std::memcpy(r + 16, &scan, 4);
+    std::memcpy(r + 20, &d.time_s[i], 8);
+  }
+  if (std::fwrite(buf.data(), 1, buf.size(), body_) != buf.size())
+    throw std::runtime_error("write failed: " + body_path_ + " (disk full?)");
+  count_ += d.p_world.size();
+}
+
+std::size_t DenseMapWriter::close() {
+  if (!body_) return count_;
+  std::fclose(body_);
+  body_ = nullptr;
+  const std::string n = std::to_string(count_);
+  std::string header;
+  if (ext_ == "pcd") {
+    header = "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z intensity scan time\n"
+             "SIZE 4 4 4 4 4 8\nTYPE F F F F U F\nCOUNT 1 1 1 1 1 1\nWIDTH " + n +
+             "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + n + "\nDATA binary\n";
+  } else {
+    header = "ply\nformat binary_little_endian 1.0\ncomment written by crackscan\nelement vertex " + n +
+             "\nproperty float x\nproperty float y\nproperty float z\nproperty float intensity\n"
+             "property uint scan\nproperty double time\nend_header\n";
+  }
+  std::FILE* in = std::fopen(body_path_.c_str(), "rb");
+  if (!in) throw std::runtime_error("cannot read back " + body_path_);
+  writeFileAtomically(path_, [&](std::ostream& os) {
+    os << header;
+    std::vector<char> buf(1 << 20);
+    std::size_t got;
+    while ((got = std::fread(buf.data(), 1, buf.size(), in)) > 0) os.write(buf.data(), static_cast<std::streamsize>(got));
+  });
+  std::fclose(in);
+  std::remove(body_path_.c_str());
+  return count_;
+}
+
+OutputFiles writeOdometryOutputs(const std::string& dir, const OdometryResult& result, const std::string& map_ext,
+                                 const std::string& dense_written) {
   if (map_ext != "pcd" && map_ext != "ply")
     throw std::invalid_argument("writeOdometryOutputs: map format must be pcd or ply, got '" + map_ext + "'");
   ensureDirectory(dir);
@@ -116,7 +180,9 @@ OutputFiles writeOdometryOutputs(const std::string& dir, const OdometryResult& r
   io::writeTum(f.trajectory_lidar, result.lidar_trajectory);
   writeScanStatsCsv(f.stats_csv, result.scans);
   writeScanStatsJson(f.stats_json, result);
-  if (!result.dense.p_world.empty()) {
+  if (!dense_written.empty()) {
+    f.dense_map = dense_written;
+  } else if (!result.dense.p_world.empty()) {
     f.dense_map = dir + "/map_dense." + map_ext;
     const io::PointCloud c = denseCloud(result);
     if (map_ext == "pcd")

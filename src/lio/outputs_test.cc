@@ -89,3 +89,38 @@ TEST(Options, YamlRoundTripAndUnknownKey) {
 
 }  // namespace
 }  // namespace crackscan::lio
+
+namespace crackscan::lio {
+namespace {
+
+TEST(Outputs, StreamedDenseMapReadsBackLikeTheInMemoryOne) {
+  DensePoints a, b;
+  for (int i = 0; i < 100; ++i) {
+    (i < 60 ? a : b).p_world.emplace_back(0.01f * i, -0.5f * i, 2.0f);
+    (i < 60 ? a : b).intensity.push_back(static_cast<float>(i));
+    (i < 60 ? a : b).time_s.push_back(1'700'000'000.0 + 0.001 * i);
+  }
+  const fs::path dir = tempDir("stream");
+  fs::create_directories(dir);
+  for (const std::string ext : {"pcd", "ply"}) {
+    const std::string path = (dir / ("map." + ext)).string();
+    DenseMapWriter w(path, ext);
+    w.add(a, 3);
+    w.add(b, 4);
+    EXPECT_EQ(w.close(), 100u);
+    EXPECT_FALSE(fs::exists(path + ".body.tmp"));
+    const io::PointCloud c = io::readCloud(path);
+    ASSERT_EQ(c.size(), 100u) << ext;
+    EXPECT_FLOAT_EQ(c.xyz[70].y(), -35.0f);
+    EXPECT_EQ(c.field("scan")[59], 3.0);
+    EXPECT_EQ(c.field("scan")[60], 4.0);
+    EXPECT_DOUBLE_EQ(c.field("time")[99], 1'700'000'000.0 + 0.099);
+    EXPECT_FLOAT_EQ(static_cast<float>(c.field("intensity")[42]), 42.0f);
+  }
+  EXPECT_THROW(DenseMapWriter((dir / "x.las").string(), "las"), std::invalid_argument);
+  EXPECT_THROW(DenseMapWriter((dir / "no" / "such" / "x.pcd").string(), "pcd"), std::runtime_error);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace crackscan::lio

@@ -49,6 +49,7 @@ void SimulateOptions::check() const {
   if (duration_s < 0) throw std::invalid_argument("duration_s: must not be negative");
   if (image_scale < 0 || image_scale > 1) throw std::invalid_argument("image_scale: must be in (0, 1]");
   if (!(station_spacing_mm > 0)) throw std::invalid_argument("station_spacing_mm: must be positive");
+  if (camera_rate_hz < 0) throw std::invalid_argument("camera_rate_hz: must not be negative");
 }
 
 SimulationSummary simulate(const SceneSpec& spec_in, const SimulateOptions& opt) {
@@ -56,6 +57,7 @@ SimulationSummary simulate(const SceneSpec& spec_in, const SimulateOptions& opt)
   opt.check();
   auto spec_ptr = std::make_shared<SceneSpec>(spec_in);
   if (opt.image_scale > 0) spec_ptr->rig.image_scale = opt.image_scale;
+  if (opt.camera_rate_hz > 0) spec_ptr->rig.camera_rate_hz = opt.camera_rate_hz;
   const SceneSpec& spec = *spec_ptr;
   spec.check();
   const RigSpec& rig = spec.rig;

@@ -18,6 +18,7 @@ struct SimulateOptions {
   bool compress_images = false;         ///< bag: sensor_msgs/CompressedImage (jpeg) instead of bgr8
   double duration_s = 0;                ///< > 0: simulate only the first seconds of the trajectory
   double image_scale = 0;               ///< > 0: overrides rig.image_scale
+  double camera_rate_hz = 0;            ///< [Hz] > 0: overrides rig.camera_rate_hz (fewer frames, faster)
   bool write_masks = true;              ///< masks/<stamp>.png per image
   double station_spacing_mm = 10.0;     ///< [mm] reference stations along each crack
   bool write_images = true;             ///< false: LiDAR + IMU only (images are neither rendered nor written)

@@ -1,0 +1,30 @@
+#pragma once
+// Dense map from a trajectory handed in by the user (another odometry, a motion-capture system,
+// the simulator's ground truth): the filter is skipped; every point is moved to the world frame
+// with the pose interpolated at its own time stamp (this is the undistortion), T_world_lidar(t) =
+// T_world_imu(t) * T_imu_lidar.
+#include <cstdint>
+#include <vector>
+
+#include "core/pose.h"
+#include "core/sensor_data.h"
+#include "lio/odometry.h"
+#include "lio/options.h"
+
+namespace crackscan::lio {
+
+/// Undistorts one scan with the given trajectory (T_world_imu, IMU clock). Uses blind_m,
+/// max_range_m, point_stride and dense_stride of `options`. Points whose time lies outside the
+/// trajectory are dropped and counted in `*outside` (may be null). Stats: status kFromTrajectory,
+/// or kSkippedOutsideTrajectory when the scan's last point lies outside (no pose).
+ScanOutput undistortWithTrajectory(const LidarScan& scan, std::size_t index, const Trajectory& T_world_imu,
+                                   const Pose& T_imu_lidar, const LioOptions& options,
+                                   std::size_t* outside = nullptr);
+
+/// The whole recording: the lidar trajectory is the given one sampled at every scan end, the IMU
+/// trajectory is the given one; the report counts scans and points outside it (with warnings).
+OdometryResult mapWithTrajectory(const std::vector<LidarScan>& scans, const Trajectory& T_world_imu,
+                                 const Pose& T_imu_lidar, const LioOptions& options,
+                                 const ProgressCallback& progress = {});
+
+}  // namespace crackscan::lio
