@@ -7,13 +7,22 @@
 #include <chrono>
 #include <filesystem>
 #include <iostream>
+#include <map>
+#include <memory>
 
 #include "app/commands.h"
 #include "core/atomic_file.h"
 #include "core/progress.h"
+#include "refine/classic_segmenter.h"
+#include "refine/mask_ops.h"
+#include "refine/refine.h"
 #include "seg/infer.h"
 #include "seg/model_io.h"
 #include "seg/train.h"
+#if defined(CRACKSCAN_WITH_SAM) && __has_include("sam/sam_segmenter.h")
+#include "sam/sam_segmenter.h"
+#define CRACKSCAN_HAVE_SAM_SEGMENTER 1
+#endif
 
 namespace crackscan::app {
 
@@ -52,10 +61,134 @@ std::vector<fs::path> listImages(const std::string& in) {
   return out;
 }
 
+// Refinement settings shared by `segment eval` and `segment refine` (src/refine).
+struct RefinerArgs {
+  std::string refiner = "none";  // none | classic | sam
+  std::string sam_checkpoint, sam_model = "vit_b";
+  std::string merge = "replace";
+  bool no_qa = false;
+  refine::RefineOptions opt;
+  refine::ClassicOptions classic;
+
+  void add(CLI::App* c) {
+    c->add_option("--refiner", refiner, "prompt-based refinement: none | classic | sam")
+        ->check(CLI::IsMember({"none", "classic", "sam"}))->capture_default_str();
+    c->add_option("--sam-checkpoint", sam_checkpoint, "SAM / MobileSAM checkpoint (--refiner sam)");
+    c->add_option("--sam-model", sam_model, "vit_b | vit_l | vit_h | vit_t")->capture_default_str();
+    c->add_flag("--no-qa", no_qa, "ablation: accept every refined crop (no quality assessment)");
+    c->add_option("--merge", merge, "accepted crops: union | replace")
+        ->check(CLI::IsMember({"union", "replace"}))->capture_default_str();
+    c->add_flag("--multimask", opt.multimask, "ask for multimask candidates (first passing QA wins)");
+    c->add_option("--tau-w", opt.qa.tau_w, "QA: max EDT ratio refined / base")->capture_default_str();
+    c->add_option("--min-hole-area", opt.qa.min_hole_area_px, "QA: smaller holes are not counted [px]")
+        ->capture_default_str();
+    c->add_option("--max-new-holes", opt.qa.max_new_holes, "QA: holes a crop may gain")->capture_default_str();
+    c->add_option("--min-spacing", opt.prompts.min_spacing_px, "prompts: min distance [px]")->capture_default_str();
+    c->add_option("--max-prompts", opt.prompts.max_positive, "prompts: positives per crop")->capture_default_str();
+    c->add_option("--negatives", opt.prompts.max_negative, "prompts: negatives per crop")->capture_default_str();
+    c->add_option("--grow-threshold", classic.grow_threshold, "classic: crackness to grow")->capture_default_str();
+    c->add_option("--grow-band", classic.grow_band_px, "classic: growth band around base [px]")->capture_default_str();
+    c->add_option("--min-contrast", classic.min_contrast, "classic: growth contrast")->capture_default_str();
+    c->add_option("--prior-weight", classic.prior_weight, "classic: weight of the base probability")->capture_default_str();
+    c->add_option("--max-gap", classic.max_gap_px, "classic: longest bridge [px]")->capture_default_str();
+    c->add_option("--gate-base", classic.gate_base, "classic: base pixels must reach --grow-threshold too")
+        ->capture_default_str();
+    c->add_option("--fill-holes", classic.fill_holes_px, "classic: fill output holes up to this area [px]")
+        ->capture_default_str();
+    c->add_option("--bridge-min", classic.bridge_min_crackness, "classic: mean crackness of a bridge")
+        ->capture_default_str();
+  }
+
+  refine::RefineOptions options(float threshold) const {
+    refine::RefineOptions o = opt;
+    o.threshold = threshold;
+    o.apply_qa = !no_qa;
+    o.merge = refine::mergeRuleFromString(merge);
+    o.check();
+    return o;
+  }
+
+  std::unique_ptr<refine::PromptSegmenter> makeSegmenter() const {
+    if (refiner == "none") return nullptr;
+    if (refiner == "classic") return std::make_unique<refine::ClassicSegmenter>(classic);
+#ifdef CRACKSCAN_HAVE_SAM_SEGMENTER
+    if (sam_checkpoint.empty()) throw std::runtime_error("--refiner sam needs --sam-checkpoint FILE");
+    return sam::makeSamPromptSegmenter(sam_checkpoint, sam_model);
+#else
+    throw std::runtime_error("--refiner sam: SAM refiner not built (src/sam/sam_segmenter.h is missing)");
+#endif
+  }
+};
+
+nlohmann::json metricsRow(const seg::SegMetrics& s) {
+  return nlohmann::json{{"images", s.image_iou.size()}, {"iou", s.iou()},
+                        {"mean_image_iou", s.meanImageIou()}, {"precision", s.total.precision()},
+                        {"recall", s.total.recall()}, {"f1", s.total.f1()},
+                        {"tp", s.total.tp}, {"fp", s.total.fp}, {"fn", s.total.fn}, {"tn", s.total.tn}};
+}
+
+// Metrics of one refined evaluation: the final mask (the options' merge rule and QA setting),
+// the base mask, and every merge x QA variant computed from the same crops.
+struct RefineEvalAcc {
+  seg::SegMetrics final_mask, base;
+  std::map<std::string, seg::SegMetrics> variants;
+  std::map<std::string, refine::Fragmentation> frag;  // per variant name ("final", "base", ...)
+  long accepted = 0, rejected = 0, skipped = 0;
+  double seconds = 0;
+
+  void addFrag(const std::string& k, const cv::Mat& pred, const cv::Mat& truth) {
+    const auto f = refine::fragmentation(pred, truth);
+    auto& a = frag[k];
+    a.truth_cracks += f.truth_cracks, a.cracks_hit += f.cracks_hit, a.fragments += f.fragments;
+  }
+  void add(const refine::RefineResult& r, const cv::Mat& truth) {
+    final_mask.addImage(r.mask, truth);
+    base.addImage(r.base_mask, truth);
+    addFrag("final", r.mask, truth);
+    addFrag("base", r.base_mask, truth);
+    for (auto rule : {refine::MergeRule::kUnion, refine::MergeRule::kReplace})
+      for (bool qa : {true, false}) {
+        const std::string k = refine::toString(rule) + (qa ? "_qa" : "_noqa");
+        const cv::Mat m = refine::composeMask(r, rule, qa);
+        variants[k].addImage(m, truth);
+        addFrag(k, m, truth);
+      }
+    accepted += r.accepted();
+    rejected += r.rejected();
+    skipped += r.skipped();
+  }
+  void add(const RefineEvalAcc& o) {
+    auto merge = [](seg::SegMetrics& a, const seg::SegMetrics& b) {
+      a.total.add(b.total);
+      a.image_iou.insert(a.image_iou.end(), b.image_iou.begin(), b.image_iou.end());
+    };
+    merge(final_mask, o.final_mask);
+    merge(base, o.base);
+    for (const auto& [k, v] : o.variants) merge(variants[k], v);
+    for (const auto& [k, f] : o.frag) {
+      auto& a = frag[k];
+      a.truth_cracks += f.truth_cracks, a.cracks_hit += f.cracks_hit, a.fragments += f.fragments;
+    }
+    accepted += o.accepted, rejected += o.rejected, skipped += o.skipped, seconds += o.seconds;
+  }
+  nlohmann::json json() const {
+    nlohmann::json j = metricsRow(final_mask);
+    j["base"] = metricsRow(base);
+    for (const auto& [k, v] : variants) j["variants"][k] = metricsRow(v);
+    j["crops"] = {{"accepted", accepted}, {"rejected", rejected}, {"skipped", skipped}};
+    // Fragments per truth crack (predicted components touching each touched truth component).
+    for (const auto& [k, f] : frag)
+      j["fragments_per_crack"][k] = {{"value", f.perCrack()}, {"truth_cracks", f.truth_cracks},
+                                     {"cracks_hit", f.cracks_hit}, {"fragments", f.fragments}};
+    j["refine_seconds"] = seconds;
+    return j;
+  }
+};
+
 }  // namespace
 
 void addSegmentCommand(CLI::App& app) {
-  auto* seg = app.add_subcommand("segment", "2D crack segmentation (DeepLabv3+): train, predict, eval");
+  auto* seg = app.add_subcommand("segment", "2D crack segmentation (DeepLabv3+): train, predict, eval, refine");
   seg->require_subcommand(1);
 
   // ---- train
@@ -183,6 +316,14 @@ void addSegmentCommand(CLI::App& app) {
   ev->add_option("--threshold", e_threshold, "mask threshold (default: the model's)");
   ev->add_option("--threads", e_threads, "torch threads")->capture_default_str();
   ev->add_flag("--json", e_json, "JSON output");
+  static RefinerArgs e_ref;
+  static std::string e_log_dir;
+  e_ref.add(ev);
+  ev->add_option("--log-dir", e_log_dir, "with --refiner: per-image refine logs + overlays here");
+  static std::string e_prob_cache;
+  ev->add_option("--prob-cache", e_prob_cache,
+                 "with --refiner: reuse base probabilities from DIR/<stem>_prob16.png (written when missing; "
+                 "one DIR per model and set)");
   ev->callback([] {
     torch::set_num_threads(e_threads);
     const std::string path = e_model.empty() ? defaultModelPath() : e_model;
@@ -191,6 +332,63 @@ void addSegmentCommand(CLI::App& app) {
     nlohmann::json j;
     j["model"] = path;
     j["threshold"] = thr;
+    if (e_ref.refiner != "none") {
+      // Base prediction, then refinement; every merge x QA variant from the same crops.
+      const auto ropt = e_ref.options(thr);
+      auto segmenter = e_ref.makeSegmenter();
+      j["refiner"] = segmenter->name();
+      j["merge"] = e_ref.merge;
+      j["qa"] = !e_ref.no_qa;
+      if (!e_log_dir.empty()) ensureDirectory(e_log_dir);
+      RefineEvalAcc all;
+      for (const auto& d : e_data) {
+        const auto samples = seg::loadSamples(seg::listSamples(d));
+        ProgressBar bar("eval+refine " + fs::path(d).parent_path().filename().string() + "/" +
+                        fs::path(d).filename().string());
+        RefineEvalAcc acc;
+        for (size_t i = 0; i < samples.size(); ++i) {
+          const auto& smp = samples[i];
+          cv::Mat prob;
+          const std::string cached = e_prob_cache.empty() ? std::string()
+              : (fs::path(e_prob_cache) / (fs::path(smp.name).stem().string() + "_prob16.png")).string();
+          if (!cached.empty() && fs::exists(cached)) {
+            const cv::Mat p16 = cv::imread(cached, cv::IMREAD_UNCHANGED);
+            if (p16.type() != CV_16UC1 || p16.size() != smp.image.size())
+              throw std::runtime_error("segment eval: bad cached probability '" + cached + "'");
+            p16.convertTo(prob, CV_32F, 1.0 / 65535);
+          } else {
+            prob = seg::predictProbability(m.net, m.norm, smp.image, e_opt);
+            if (!cached.empty()) {
+              ensureDirectory(e_prob_cache);
+              cv::Mat p16;
+              prob.convertTo(p16, CV_16U, 65535.0);
+              cv::imwrite(cached, p16);
+            }
+          }
+          const auto t0 = std::chrono::steady_clock::now();
+          const auto r = refine::refineImage(smp.image, prob, segmenter.get(), ropt);
+          acc.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          acc.add(r, smp.mask);
+          if (!e_log_dir.empty()) {
+            const std::string stem = (fs::path(e_log_dir) / fs::path(smp.name).stem()).string();
+            writeFileAtomically(stem + "_refine.json", refine::refineLog(r).dump(1));
+            cv::imwrite(stem + "_overlay.png", refine::drawOverlay(smp.image, r));
+          }
+          bar.update(i + 1, samples.size());
+        }
+        bar.finish();
+        j["sets"][d] = acc.json();
+        all.add(acc);
+        if (!e_json)
+          std::cout << d << ": base IoU " << acc.base.iou() << "  refined IoU " << acc.final_mask.iou()
+                    << "  F1 " << acc.base.total.f1() << " -> " << acc.final_mask.total.f1() << "  crops "
+                    << acc.accepted << " accepted / " << acc.rejected << " rejected / " << acc.skipped
+                    << " skipped  (" << acc.final_mask.image_iou.size() << " images)\n";
+      }
+      j["total"] = all.json();
+      if (e_json) std::cout << j.dump(2) << "\n";
+      return;
+    }
     seg::SegMetrics all;
     auto row = [](const seg::SegMetrics& s) {
       return nlohmann::json{{"images", s.image_iou.size()}, {"iou", s.iou()},
@@ -217,6 +415,58 @@ void addSegmentCommand(CLI::App& app) {
     else if (e_data.size() > 1)
       std::cout << "total: IoU " << all.iou() << "  mean image IoU " << all.meanImageIou() << "  F1 "
                 << all.total.f1() << "\n";
+  });
+
+  // ---- refine
+  auto* rf = seg->add_subcommand("refine", "Base prediction + prompt-based refinement with QA (src/refine)");
+  static std::string r_model, r_in, r_out;
+  static seg::PredictOptions r_opt;
+  static float r_threshold = -1;
+  static int r_threads = 2;
+  static RefinerArgs r_ref;
+  r_ref.refiner = "classic";
+  rf->add_option("--model", r_model, "base model .pt (default: models/crackseg-default.pt)");
+  rf->add_option("--in", r_in, "image or folder")->required();
+  rf->add_option("--out", r_out, "output folder")->required();
+  rf->add_option("--downscale", r_opt.downscale, "run the base network at 1/F resolution")->capture_default_str();
+  rf->add_option("--tile", r_opt.tile, "tile side [px]")->capture_default_str();
+  rf->add_option("--threshold", r_threshold, "base mask threshold (default: the model's)");
+  rf->add_option("--threads", r_threads, "torch threads")->capture_default_str();
+  r_ref.add(rf);
+  rf->callback([] {
+    torch::set_num_threads(r_threads);
+    const std::string path = r_model.empty() ? defaultModelPath() : r_model;
+    auto m = seg::loadModel(path);
+    const float thr = r_threshold >= 0 ? r_threshold : m.threshold;
+    const auto ropt = r_ref.options(thr);
+    auto segmenter = r_ref.makeSegmenter();
+    ensureDirectory(r_out);
+    const auto files = listImages(r_in);
+    spdlog::info("refine: {} image(s), base {} (threshold {}), refiner {}, merge {}, QA {}", files.size(),
+                 path, thr, segmenter ? segmenter->name() : "none", r_ref.merge, r_ref.no_qa ? "off" : "on");
+    ProgressBar bar("segment refine");
+    for (size_t i = 0; i < files.size(); ++i) {
+      const cv::Mat img = cv::imread(files[i].string(), cv::IMREAD_COLOR);
+      if (img.empty()) throw std::runtime_error("segment refine: cannot read '" + files[i].string() + "'");
+      const cv::Mat prob = seg::predictProbability(m.net, m.norm, img, r_opt);
+      const auto r = refine::refineImage(img, prob, segmenter.get(), ropt);
+      const std::string stem = (fs::path(r_out) / files[i].stem()).string();
+      cv::Mat p8;
+      prob.convertTo(p8, CV_8U, 255.0);
+      cv::imwrite(stem + "_prob.png", p8);
+      cv::imwrite(stem + "_base.png", r.base_mask);
+      cv::imwrite(stem + "_mask.png", r.mask);
+      cv::imwrite(stem + "_overlay.png", refine::drawOverlay(img, r));
+      nlohmann::json log = refine::refineLog(r);
+      log["image"] = files[i].string();
+      log["model"] = path;
+      writeFileAtomically(stem + "_refine.json", log.dump(1));
+      spdlog::info("{}: {} crops ({} accepted, {} rejected, {} skipped), {} -> {} crack px",
+                   files[i].filename().string(), r.crops.size(), r.accepted(), r.rejected(), r.skipped(),
+                   cv::countNonZero(r.base_mask), cv::countNonZero(r.mask));
+      bar.update(i + 1, files.size());
+    }
+    bar.finish();
   });
 }
 
