@@ -1,0 +1,282 @@
+#include "measure/evaluate.h"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "core/atomic_file.h"
+#include "fusion/semantic_eval.h"
+
+namespace crackscan::measure {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+double pointSegmentDistance(const Vec3& p, const Vec3& a, const Vec3& b) {
+  const Vec3 ab = b - a;
+  const double l2 = ab.squaredNorm();
+  const double t = l2 > 0 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
+  return (p - (a + t * ab)).norm();
+}
+
+double mean(const std::vector<double>& v) {
+  if (v.empty()) return 0;
+  double s = 0;
+  for (double x : v) s += x;
+  return s / v.size();
+}
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+std::vector<GtStation> readStationsJson(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open reference stations");
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path + ": not valid JSON (" + e.what() + ")");
+  }
+  if (!j.contains("stations") || !j["stations"].is_array()) throw std::runtime_error(path + ": no 'stations' array");
+  std::vector<GtStation> out;
+  for (std::size_t k = 0; k < j["stations"].size(); ++k) {
+    const auto& s = j["stations"][k];
+    try {
+      GtStation g;
+      g.id = s.at("id").get<int>();
+      g.crack_id = s.at("crack_id").get<int>();
+      g.crack = s.value("crack", std::string());
+      g.s_mm = s.at("s_mm").get<double>();
+      const auto& p = s.at("p");
+      g.p_world = Vec3(p.at(0).get<double>(), p.at(1).get<double>(), p.at(2).get<double>());
+      if (s.contains("n")) g.n_world = Vec3(s["n"].at(0).get<double>(), s["n"].at(1).get<double>(), s["n"].at(2).get<double>());
+      g.width_mm = s.at("width_mm").get<double>();
+      out.push_back(g);
+    } catch (const nlohmann::json::exception& e) {
+      throw std::runtime_error(path + ": stations[" + std::to_string(k) + "]: " + e.what());
+    }
+  }
+  return out;
+}
+
+std::vector<GtStation> readStationsCsv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open reference stations");
+  std::string line;
+  std::getline(in, line);  // header: id,crack_id,crack,s_mm,x,y,z,nx,ny,nz,width_mm,depth_mm
+  std::vector<GtStation> out;
+  int row = 1;
+  while (std::getline(in, line)) {
+    ++row;
+    if (line.empty()) continue;
+    std::vector<std::string> c;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) c.push_back(cell);
+    if (c.size() < 11) throw std::runtime_error(path + ": line " + std::to_string(row) + ": expected 12 columns");
+    try {
+      GtStation g;
+      g.id = std::stoi(c[0]);
+      g.crack_id = std::stoi(c[1]);
+      g.crack = c[2];
+      g.s_mm = std::stod(c[3]);
+      g.p_world = Vec3(std::stod(c[4]), std::stod(c[5]), std::stod(c[6]));
+      g.n_world = Vec3(std::stod(c[7]), std::stod(c[8]), std::stod(c[9]));
+      g.width_mm = std::stod(c[10]);
+      out.push_back(g);
+    } catch (const std::exception&) {
+      throw std::runtime_error(path + ": line " + std::to_string(row) + ": bad number");
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+GroundTruth readGroundTruth(const std::string& dir) {
+  GroundTruth gt;
+  const fs::path d(dir);
+  std::error_code ec;
+  if (fs::is_regular_file(d / "stations.json", ec))
+    gt.stations = readStationsJson((d / "stations.json").string());
+  else if (fs::is_regular_file(d / "stations.csv", ec))
+    gt.stations = readStationsCsv((d / "stations.csv").string());
+  else
+    throw std::runtime_error(dir + ": no stations.json or stations.csv (simulator ground truth)");
+  if (!fs::is_regular_file(d / "cracks.json", ec)) throw std::runtime_error(dir + ": no cracks.json");
+  for (const auto& c : fusion::readGtCracks((d / "cracks.json").string())) {
+    GtCrack g;
+    g.id = c.id;
+    g.name = c.name;
+    g.polyline = c.points;
+    g.width_mm = c.width_mm;
+    for (std::size_t i = 1; i < g.polyline.size(); ++i) g.length_mm += (g.polyline[i] - g.polyline[i - 1]).norm() * 1e3;
+    gt.cracks.push_back(std::move(g));
+  }
+  return gt;
+}
+
+void EvaluationOptions::check() const {
+  if (!(match_radius_mm > 0)) throw std::invalid_argument("EvaluationOptions.match_radius_mm must be positive");
+}
+
+EvaluationResult evaluateInventory(const CrackInventory& inv, const GroundTruth& gt, const EvaluationOptions& o) {
+  o.check();
+  EvaluationResult r;
+  r.reference_stations = gt.stations.size();
+  r.cracks_reference = gt.cracks.size();
+  std::vector<const Station*> all;
+  for (const auto& c : inv.cracks)
+    for (const auto& s : c.stations) all.push_back(&s);
+  const double mr = o.match_radius_mm * 1e-3;
+  std::vector<double> ae, re, aem, rem, aep, rep, dist;
+  std::map<std::string, std::set<int>> matches;
+  for (const auto& g : gt.stations) {
+    EvaluationRow row;
+    if (o.camera.width > 0) {
+      row.in_view = false;
+      for (const auto& v : inv.views) {
+        const Vec3 cam = v.T_world_camera.translation();
+        const Vec3 to_cam = (cam - g.p_world).normalized();
+        if (g.n_world.norm() > 0.5 && g.n_world.normalized().dot(to_cam) < std::cos(o.max_view_angle_deg * M_PI / 180))
+          continue;
+        const auto px = o.camera.project(v.T_world_camera.inverse() * g.p_world, 0.05);
+        if (px && o.camera.inImage(*px, 2.0)) {
+          row.in_view = true;
+          break;
+        }
+      }
+    }
+    if (row.in_view) ++r.reference_in_view;
+    row.gt_id = g.id;
+    row.crack = g.crack;
+    row.reference_mm = g.width_mm;
+    row.calculated_mm = kNaN;
+    row.status = "unmatched";
+    const Station* best = nullptr;
+    double bd = mr;
+    for (const Station* s : all) {
+      const double d = (s->p_world - g.p_world).norm();
+      if (d <= bd) bd = d, best = s;
+    }
+    if (best) {
+      row.matched = true;
+      row.station_id = best->id;
+      row.crack_id = best->crack_id;
+      row.distance_mm = bd * 1e3;
+      row.status = best->status;
+      ++r.matched;
+      if (best->measured()) {
+        row.measured = true;
+        if (row.in_view) ++r.measured_in_view;
+        row.calculated_mm = best->width_mm;
+        row.uncertainty_mm = best->uncertainty_mm;
+        row.ae_mm = std::abs(best->width_mm - g.width_mm);
+        row.re = g.width_mm > 0 ? row.ae_mm / g.width_mm : 0.0;
+        ++r.measured;
+        ae.push_back(row.ae_mm);
+        re.push_back(row.re);
+        aem.push_back(std::abs(best->width_mask_mm - g.width_mm));
+        rem.push_back(g.width_mm > 0 ? aem.back() / g.width_mm : 0.0);
+        aep.push_back(std::abs(best->width_profile_mm - g.width_mm));
+        rep.push_back(g.width_mm > 0 ? aep.back() / g.width_mm : 0.0);
+        dist.push_back(row.distance_mm);
+        matches[g.crack].insert(best->crack_id);
+      }
+    }
+    r.rows.push_back(row);
+  }
+  r.share_measured = r.reference_stations ? static_cast<double>(r.measured) / r.reference_stations : 0.0;
+  r.share_measured_in_view = r.reference_in_view ? static_cast<double>(r.measured_in_view) / r.reference_in_view : 0.0;
+  r.mean_abs_error_mm = mean(ae);
+  r.median_abs_error_mm = median(ae);
+  r.max_error_mm = ae.empty() ? 0.0 : *std::max_element(ae.begin(), ae.end());
+  r.mean_rel_error = mean(re);
+  r.mean_abs_error_mask_mm = mean(aem);
+  r.mean_rel_error_mask = mean(rem);
+  r.mean_abs_error_profile_mm = mean(aep);
+  r.mean_rel_error_profile = mean(rep);
+  r.mean_match_distance_mm = mean(dist);
+  // Cross-track position error of every measured station.
+  std::vector<double> pos;
+  for (const Station* s : all) {
+    if (!s->measured()) continue;
+    ++r.stations_total;
+    double d = std::numeric_limits<double>::infinity();
+    for (const auto& c : gt.cracks)
+      for (std::size_t i = 1; i < c.polyline.size(); ++i)
+        d = std::min(d, pointSegmentDistance(s->p_world, c.polyline[i - 1], c.polyline[i]));
+    if (d > mr) {
+      ++r.stations_off_crack;
+      continue;
+    }
+    pos.push_back(d * 1e3);
+  }
+  r.mean_position_error_mm = mean(pos);
+  r.median_position_error_mm = median(pos);
+  r.max_position_error_mm = pos.empty() ? 0.0 : *std::max_element(pos.begin(), pos.end());
+  for (const auto& c : gt.cracks) {
+    const auto it = matches.find(c.name);
+    std::vector<int> ids;
+    if (it != matches.end()) ids.assign(it->second.begin(), it->second.end());
+    if (!ids.empty()) ++r.cracks_found;
+    r.crack_matches.emplace_back(c.name, ids);
+  }
+  return r;
+}
+
+void writeEvaluationJson(const EvaluationResult& r, const std::string& path) {
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  nlohmann::json j;
+  j["units"] = {{"widths", "mm"}, {"distances", "mm"}, {"re", "fraction"}};
+  j["summary"] = {{"reference_stations", r.reference_stations},
+                  {"matched", r.matched},
+                  {"measured", r.measured},
+                  {"share_measured", r.share_measured},
+                  {"reference_in_view", r.reference_in_view},
+                  {"measured_in_view", r.measured_in_view},
+                  {"share_measured_in_view", r.share_measured_in_view},
+                  {"mean_abs_error_mm", r.mean_abs_error_mm},
+                  {"median_abs_error_mm", r.median_abs_error_mm},
+                  {"mean_rel_error", r.mean_rel_error},
+                  {"max_error_mm", r.max_error_mm},
+                  {"mean_abs_error_mask_mm", r.mean_abs_error_mask_mm},
+                  {"mean_rel_error_mask", r.mean_rel_error_mask},
+                  {"mean_abs_error_profile_mm", r.mean_abs_error_profile_mm},
+                  {"mean_rel_error_profile", r.mean_rel_error_profile},
+                  {"mean_position_error_mm", r.mean_position_error_mm},
+                  {"median_position_error_mm", r.median_position_error_mm},
+                  {"max_position_error_mm", r.max_position_error_mm},
+                  {"mean_match_distance_mm", r.mean_match_distance_mm},
+                  {"stations_measured_total", r.stations_total},
+                  {"stations_off_crack", r.stations_off_crack},
+                  {"cracks_reference", r.cracks_reference},
+                  {"cracks_found", r.cracks_found}};
+  nlohmann::json cm = nlohmann::json::object();
+  for (const auto& [name, ids] : r.crack_matches) cm[name] = ids;
+  j["crack_matches"] = std::move(cm);
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& w : r.rows)
+    rows.push_back({{"id", w.gt_id}, {"crack", w.crack}, {"reference_mm", w.reference_mm},
+                    {"calculated_mm", num(w.calculated_mm)}, {"ae_mm", w.measured ? num(w.ae_mm) : nlohmann::json()},
+                    {"re", w.measured ? num(w.re) : nlohmann::json()}, {"uncertainty_mm", num(w.uncertainty_mm)},
+                    {"in_view", w.in_view}, {"station_id", w.station_id}, {"crack_id", w.crack_id}, {"distance_mm", w.distance_mm},
+                    {"status", w.status}});
+  j["table6"] = std::move(rows);
+  writeFileAtomically(path, j.dump(1) + "\n");
+}
+
+}  // namespace crackscan::measure

@@ -1,0 +1,98 @@
+#pragma once
+// Evaluation of a crack inventory against the simulator's ground truth (the GT folder written by
+// `crackscan simulate`: stations.json / stations.csv, cracks.json): the paper's table 6 (id,
+// calculated, reference, AE, RE, ME), matched by station position.
+#include <string>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/pose.h"
+#include "measure/inventory.h"
+
+namespace crackscan::measure {
+
+/// A reference station (simulator stations.json / stations.csv).
+struct GtStation {
+  int id = 0;
+  int crack_id = 0;
+  std::string crack;
+  double s_mm = 0;
+  Vec3 p_world = Vec3::Zero();
+  Vec3 n_world = Vec3::UnitZ();
+  double width_mm = 0;
+};
+/// A true crack centre line (simulator cracks.json).
+struct GtCrack {
+  int id = 0;
+  std::string name;
+  std::vector<Vec3> polyline;
+  std::vector<double> width_mm;  ///< per vertex
+  double length_mm = 0;
+};
+struct GroundTruth {
+  std::vector<GtStation> stations;
+  std::vector<GtCrack> cracks;
+};
+/// Reads stations.json (else stations.csv) and cracks.json from the folder; throws naming the file.
+GroundTruth readGroundTruth(const std::string& gt_dir);
+
+struct EvaluationOptions {
+  /// [mm] a reference station is matched to the nearest measured station within this (3D); with
+  /// 10 mm spacing the nearest station is at most 5 mm along the crack.
+  double match_radius_mm = 6.0;
+  /// Optional camera model of the inventory's views (width 0 = unknown): a reference station is "in
+  /// view" when it projects into some view's image at most max_view_angle_deg off its normal.
+  CameraModel camera;
+  double max_view_angle_deg = 80.0;
+  void check() const;
+};
+
+/// One row of table 6.
+struct EvaluationRow {
+  int gt_id = 0;
+  std::string crack;               ///< reference crack name
+  double reference_mm = 0;         ///< true width
+  bool matched = false;            ///< a measured station lies within match_radius_mm
+  bool measured = false;           ///< matched and that station has a width
+  int station_id = -1, crack_id = -1;
+  double calculated_mm = 0;        ///< measured width (NaN when not measured)
+  double uncertainty_mm = 0;
+  double ae_mm = 0;                ///< |calculated - reference|
+  double re = 0;                   ///< AE / reference
+  double distance_mm = 0;          ///< [mm] reference station to matched station
+  std::string status;              ///< the matched station's status, or "unmatched"
+  bool in_view = true;             ///< seen by some view (true when unknown)
+};
+
+struct EvaluationResult {
+  std::vector<EvaluationRow> rows;
+  std::size_t reference_stations = 0, matched = 0, measured = 0;
+  double share_measured = 0;        ///< measured / reference_stations
+  /// Reference stations seen by at least one view (only with EvaluationOptions::camera), and the
+  /// share of those measured (a short recording sees part of the object).
+  std::size_t reference_in_view = 0, measured_in_view = 0;
+  double share_measured_in_view = 0;
+  double mean_abs_error_mm = 0;     ///< over measured rows (the paper's MAE: 0.09 mm)
+  double mean_rel_error = 0;        ///< over measured rows (paper: 14.4 %)
+  double max_error_mm = 0;          ///< ME
+  double median_abs_error_mm = 0;
+  double mean_abs_error_mask_mm = 0, mean_abs_error_profile_mm = 0;  ///< both estimators, same rows
+  double mean_rel_error_mask = 0, mean_rel_error_profile = 0;
+  /// Station position error: distance of every measured station to the nearest true centre line
+  /// (cross-track, the localisation error) [mm]; and the matched along-crack distances.
+  double mean_position_error_mm = 0, median_position_error_mm = 0, max_position_error_mm = 0;
+  double mean_match_distance_mm = 0;
+  std::size_t stations_total = 0;   ///< measured stations in the inventory
+  std::size_t stations_off_crack = 0;  ///< measured stations farther than match_radius_mm from any true crack
+  std::size_t cracks_reference = 0, cracks_found = 0;
+  /// Per reference crack: the inventory cracks whose stations match it (a crack split in several
+  /// instances lists several ids).
+  std::vector<std::pair<std::string, std::vector<int>>> crack_matches;
+};
+
+EvaluationResult evaluateInventory(const CrackInventory& inventory, const GroundTruth& gt,
+                                   const EvaluationOptions& options = {});
+/// eval.json: summary and table 6 rows.
+void writeEvaluationJson(const EvaluationResult& result, const std::string& path);
+
+}  // namespace crackscan::measure
