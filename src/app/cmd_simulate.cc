@@ -1,4 +1,4 @@
-// `crackscan simulate` and `crackscan demo`: parse options, run sim::simulate, print the summary.
+// `crackscan simulate`: parse options, run sim::simulate, print the summary.
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
@@ -70,8 +70,8 @@ struct SimArgs {
   std::string scene_file, preset, out;
   std::uint64_t seed = 1;
   std::string format = "bag";
-  double duration = 0, image_scale = 0;
-  bool json = false, compressed = false, no_masks = false;
+  double duration = 0, image_scale = 0, camera_rate = 0;
+  bool json = false, compressed = false, no_masks = false, no_images = false;
 };
 
 sim::SimulationSummary run(const sim::SceneSpec& spec, const SimArgs& a) {
@@ -83,6 +83,8 @@ sim::SimulationSummary run(const sim::SceneSpec& spec, const SimArgs& a) {
   o.duration_s = a.duration;
   o.image_scale = a.image_scale;
   o.write_masks = !a.no_masks;
+  o.camera_rate_hz = a.camera_rate;
+  o.write_images = !a.no_images;
   auto bar = std::make_shared<ProgressBar>("simulate " + spec.name);
   o.progress = bar->callback();
   if (!a.json) spdlog::info("simulating '{}' into {}", spec.name, a.out);  // keep --json stdout pure
@@ -105,6 +107,9 @@ void addSimulateCommand(CLI::App& app) {
   cmd->add_option("--duration", a.duration, "simulate only the first S seconds [s]")->check(CLI::NonNegativeNumber);
   cmd->add_option("--image-scale", a.image_scale, "render at this fraction of the full resolution")
       ->check(CLI::Range(0.01, 1.0));
+  cmd->add_option("--camera-rate", a.camera_rate, "override the rig's camera frame rate [Hz] (fewer images)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_flag("--no-images", a.no_images, "LiDAR + IMU only: no camera images are rendered or written");
   cmd->add_flag("--compressed", a.compressed, "bag images as sensor_msgs/CompressedImage (jpeg)");
   cmd->add_flag("--no-masks", a.no_masks, "do not write the crack masks");
   cmd->add_flag("--json", a.json, "print the summary as JSON");
@@ -115,14 +120,6 @@ void addSimulateCommand(CLI::App& app) {
   });
 }
 
-void addDemoCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand("demo", "Simulate the short demo scene (configs/scenes/demo.yaml)");
-  static SimArgs a;
-  a.out = "crackscan-demo";
-  cmd->add_option("--out", a.out, "output directory")->capture_default_str();
-  cmd->add_option("--seed", a.seed, "sensor-noise seed")->capture_default_str();
-  cmd->add_flag("--json", a.json, "print the summary as JSON");
-  cmd->callback([] { printSummary(run(sim::presetScene("demo"), a), a.json, a.out); });
-}
+// `crackscan demo` (simulate + the whole pipeline) lives in cmd_run.cc.
 
 }  // namespace crackscan::app

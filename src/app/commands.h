@@ -10,13 +10,16 @@ struct GlobalOptions {
 };
 
 void addSimulateCommand(CLI::App& app);    // cmd_simulate.cc (sim)
-void addDemoCommand(CLI::App& app);        // cmd_simulate.cc (sim; later the full pipeline)
+void addDemoCommand(CLI::App& app);        // cmd_run.cc (sim + pipeline): simulate demo, run everything
+void addRunCommand(CLI::App& app);         // cmd_run.cc (pipeline): crackscan run
 void addInspectCommand(CLI::App& app);     // cmd_io.cc (io): summary of a recording / cloud / calib
 void addConvertCommand(CLI::App& app);     // cmd_io.cc (io): bag <-> folder, pcd <-> ply
 void addCalibCommand(CLI::App& app);       // cmd_calib.cc (core): presets, kalibr import
 void addSegmentCommand(CLI::App& app);     // cmd_segment.cc (seg)
+void addSamCommand(CLI::App& app);         // cmd_sam.cc (sam): sam predict, make-random
 void addOdometryCommand(CLI::App& app);  // cmd_odometry.cc (lio): odometry, clean, eval
 void addWidthProfilesCommand(CLI::App& app);  // cmd_measure.cc (measure)
+void addMeasureCommand(CLI::App& app);     // cmd_measure3d.cc (measure): 3D stations, inventory, table 6
 void addFuseCommand(CLI::App& app);        // cmd_fuse.cc (fusion): fuse, eval semantic
 void addCleanCommand(CLI::App& app);       // cmd_clean.cc (cloud)
 /// Adds `intrinsics` and `lidar-camera` under the existing `calib` command (cmd_calib_refine.cc).

@@ -17,14 +17,19 @@ int main(int argc, char** argv) {
 
   crackscan::app::addSimulateCommand(app);
   crackscan::app::addDemoCommand(app);
+  crackscan::app::addRunCommand(app);
   crackscan::app::addInspectCommand(app);
   crackscan::app::addConvertCommand(app);
   crackscan::app::addCalibCommand(app);
 #ifdef CRACKSCAN_WITH_TORCH
   crackscan::app::addSegmentCommand(app);
 #endif
+#ifdef CRACKSCAN_WITH_SAM
+  crackscan::app::addSamCommand(app);
+#endif
   crackscan::app::addOdometryCommand(app);
   crackscan::app::addWidthProfilesCommand(app);
+  crackscan::app::addMeasureCommand(app);
   crackscan::app::addFuseCommand(app);
   crackscan::app::addCleanCommand(app);
 

@@ -1,0 +1,113 @@
+#pragma once
+// One YAML of options for every stage of `crackscan run` (docs/pipeline.md). Sections:
+// odometry, cleaning, keyframes, segmentation, refinement, fusion, measurement, inventory, report.
+// Every key is optional; unknown keys are errors naming the file and the key.
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "cloud/clean.h"
+#include "fusion/options.h"
+#include "lio/options.h"
+#include "measure/inventory.h"
+#include "refine/classic_segmenter.h"
+#include "refine/refine.h"
+#include "measure/stations.h"
+
+namespace crackscan::pipeline {
+
+/// Map cleaning as the pipeline runs it: crop, optional voxel pre-thinning, then cloud::cleanCloud.
+struct CleaningOptions {
+  /// "view": keep points some camera position along the trajectory sees within view_max_depth_m
+  /// (frustum test on 2 cm voxels); "path": within crop_path_radius_m of the camera path;
+  /// "box": inside crop_box; "none".
+  std::string crop = "view";
+  double view_max_depth_m = 1.5;    ///< [m] crop: view
+  double crop_path_radius_m = 1.0;  ///< [m] crop: path
+  std::vector<double> crop_box;     ///< [m] xmin ymin zmin xmax ymax zmax (world; crop: box)
+  /// [m] voxel-centroid thinning before SOR/MLS (0 = off). The dense LiDAR map holds millions of
+  /// points per m^2 whose 5 mm range noise MLS smooths anyway; thinning bounds SOR/MLS time.
+  double pre_voxel_m = 0.003;
+  int sor_k = 60;                ///< SOR neighbours (paper K = 60; 0 = off)
+  double sor_std_ratio = 1.0;    ///< SOR N (paper N = 1)
+  bool mls = true;               ///< Moving Least Squares smoothing + projection
+  double mls_radius_m = 0.02;    ///< [m] MLS search radius (reference code 0.03; 0.02 is 2x faster, see docs)
+  int mls_order = 2;             ///< MLS polynomial order (reference code 2)
+  double voxel_m = 0.0;          ///< [m] voxel thinning after MLS (0 = off)
+  int normal_k = 20;             ///< neighbours for normals when MLS is off
+  void Check() const;            ///< throws std::invalid_argument naming the field
+};
+
+/// Base crack segmentation of the keyframe images.
+struct SegmentationOptions {
+  /// Model .pt ("" = the shipped models/crackseg-default.pt: $CRACKSCAN_MODEL, ./models, source tree).
+  std::string model;
+  /// Use the crack maps in this folder (<stamp s, 6 decimals>.png, e.g. the simulator's
+  /// ground-truth masks/) instead of the model ("" = run the model).
+  std::string masks_dir;
+  double downscale = 1.0;  ///< run the network at 1/downscale resolution (>= 1)
+  int tile = 1024;         ///< [px] tile side after downscale
+  int overlap = 128;       ///< [px] minimum tile overlap
+  int tile_batch = 1;      ///< tiles per forward pass
+  double threshold = -1;   ///< crack probability threshold (< 0: the model's own)
+  int threads = 2;         ///< LibTorch threads
+  void Check() const;
+};
+
+/// Prompt-based refinement of the base masks (src/refine, docs/refinement.md).
+struct RefinementOptions {
+  std::string method = "classic";  ///< none | classic (no weights needed) | sam (needs a checkpoint)
+  std::string sam_checkpoint;      ///< official SAM / MobileSAM checkpoint (method sam)
+  std::string sam_model = "vit_b"; ///< vit_b | vit_l | vit_h | vit_t
+  std::string merge = "union";     ///< union | replace (refine::MergeRule)
+  refine::RefineOptions refine;    ///< prompts, QA (merge is set from `merge`)
+  refine::ClassicOptions classic;  ///< the weight-free refiner
+  void Check() const;
+};
+
+/// 3D measurement (src/measure): stations, multi-view combination, inventory.
+struct MeasurementOptions {
+  measure::StationOptions stations;    ///< section "measurement"
+  measure::InventoryOptions inventory; ///< section "inventory"
+  /// [m] only cloud points this close to a crack-labelled point are used for the planes (0 = all)
+  double cloud_crop_m = 0.05;
+  void Check() const;
+};
+
+/// The HTML report.
+struct ReportOptions {
+  int overview_px = 640;            ///< [px] long side of each overview rendering
+  int crops_per_crack = 3;          ///< image crops shown per crack
+  int crop_px = 220;                ///< [px] side of a crop in the page
+  double gt_match_radius_mm = 5.0;  ///< [mm] a measured station matches the nearest reference within this
+  double gt_width_threshold_mm = 0.0;  ///< [mm] table 6 lists reference stations at least this wide
+  void Check() const;
+};
+
+struct PipelineOptions {
+  lio::LioOptions odometry = defaultOdometryOptions();
+  CleaningOptions cleaning;
+  fusion::KeyframeOptions keyframes;
+  SegmentationOptions segmentation;
+  RefinementOptions refinement;
+  fusion::FusionOptions fusion;
+  MeasurementOptions measurement;
+  ReportOptions report;
+
+  /// The pipeline's odometry defaults: 5 cm scan/map voxels (docs/odometry.md: the 2 cm library
+  /// defaults are poor on the close-range slab, where most 2 cm neighbourhoods lie on one ring).
+  static lio::LioOptions defaultOdometryOptions();
+  /// Throws std::invalid_argument "section.field: reason".
+  void Check() const;
+};
+
+/// Reads a pipeline YAML over `base`; throws std::runtime_error naming the file and
+/// "section.key" for unknown sections/keys, bad values and failed checks.
+PipelineOptions loadPipelineOptions(const std::string& path, const PipelineOptions& base = {});
+/// Same from YAML text (`what` names the source in errors).
+PipelineOptions parsePipelineOptions(const std::string& yaml, const std::string& what,
+                                     const PipelineOptions& base = {});
+/// Every option with its value and a comment (unit, meaning): what `--print-config` prints.
+std::string toYaml(const PipelineOptions& options);
+
+}  // namespace crackscan::pipeline

@@ -1,0 +1,113 @@
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "pipeline/options.h"
+
+namespace crackscan::pipeline {
+namespace {
+
+TEST(PipelineOptions, DefaultsPassCheck) {
+  PipelineOptions o;
+  EXPECT_NO_THROW(o.Check());
+  EXPECT_DOUBLE_EQ(o.odometry.map_voxel_m, 0.05);  // the pipeline's close-range defaults
+}
+
+TEST(PipelineOptions, YamlRoundTripKeepsEveryValue) {
+  PipelineOptions o;
+  o.odometry.map_voxel_m = 0.04;
+  o.odometry.estimate_extrinsic = true;
+  o.cleaning.crop = "box";
+  o.cleaning.crop_box = {-1, -2, -3, 1, 2, 3};
+  o.keyframes.min_translation_m = 0.123;
+  o.keyframes.overlap_samples = 777;
+  o.segmentation.model = "a model.pt";
+  o.segmentation.downscale = 2;
+  o.refinement.method = "none";
+  o.refinement.merge = "replace";
+  o.refinement.classic.scales_px = {1.0, 2.5};
+  o.fusion.visibility = fusion::VisibilityMethod::kHpr;
+  o.fusion.top_views = 7;
+  o.measurement.stations.spacing_mm = 5;
+  o.measurement.stations.method = measure::WidthMethod::kMask;
+  o.measurement.inventory.min_length_mm = 22;
+  o.report.crops_per_crack = 5;
+  const std::string y = toYaml(o);
+  const PipelineOptions b = parsePipelineOptions(y, "roundtrip");
+  EXPECT_EQ(toYaml(b), y);
+  EXPECT_DOUBLE_EQ(b.odometry.map_voxel_m, 0.04);
+  EXPECT_TRUE(b.odometry.estimate_extrinsic);
+  EXPECT_EQ(b.cleaning.crop, "box");
+  ASSERT_EQ(b.cleaning.crop_box.size(), 6u);
+  EXPECT_DOUBLE_EQ(b.cleaning.crop_box[5], 3);
+  EXPECT_EQ(b.keyframes.overlap_samples, 777u);
+  EXPECT_EQ(b.segmentation.model, "a model.pt");
+  EXPECT_EQ(b.refinement.merge, "replace");
+  ASSERT_EQ(b.refinement.classic.scales_px.size(), 2u);
+  EXPECT_EQ(b.fusion.visibility, fusion::VisibilityMethod::kHpr);
+  EXPECT_EQ(b.fusion.top_views, 7u);
+  EXPECT_DOUBLE_EQ(b.measurement.stations.spacing_mm, 5);
+  EXPECT_EQ(b.measurement.stations.method, measure::WidthMethod::kMask);
+  EXPECT_DOUBLE_EQ(b.measurement.inventory.min_length_mm, 22);
+  EXPECT_EQ(b.report.crops_per_crack, 5);
+}
+
+TEST(PipelineOptions, PrintedConfigHasEverySectionAndComments) {
+  const std::string y = toYaml(PipelineOptions{});
+  for (const char* s : {"odometry:", "cleaning:", "keyframes:", "segmentation:", "refinement:", "fusion:",
+                        "measurement:", "inventory:", "report:"})
+    EXPECT_NE(y.find(s), std::string::npos) << s;
+  EXPECT_NE(y.find("sor_k: 60"), std::string::npos);
+  EXPECT_NE(y.find("# SOR neighbours"), std::string::npos);
+  EXPECT_NE(y.find("[m]"), std::string::npos);
+}
+
+TEST(PipelineOptions, PartialFileOverridesOnlyItsKeys) {
+  const PipelineOptions o = parsePipelineOptions("fusion:\n  top_views: 3\ncleaning:\n  sor_k: 0\n", "cfg.yaml");
+  EXPECT_EQ(o.fusion.top_views, 3u);
+  EXPECT_EQ(o.cleaning.sor_k, 0);
+  EXPECT_DOUBLE_EQ(o.fusion.ideal_distance_m, PipelineOptions{}.fusion.ideal_distance_m);
+  EXPECT_NO_THROW(parsePipelineOptions("", "empty.yaml"));
+}
+
+std::string errorOf(const std::string& yaml) {
+  try {
+    parsePipelineOptions(yaml, "cfg.yaml");
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(PipelineOptions, BadKeysSectionsAndValuesAreNamed) {
+  std::string e = errorOf("fusion:\n  top_veiws: 3\n");
+  EXPECT_NE(e.find("cfg.yaml"), std::string::npos) << e;
+  EXPECT_NE(e.find("fusion.top_veiws"), std::string::npos) << e;
+  e = errorOf("fuson:\n  top_views: 3\n");
+  EXPECT_NE(e.find("unknown section 'fuson'"), std::string::npos) << e;
+  e = errorOf("cleaning:\n  sor_k: many\n");
+  EXPECT_NE(e.find("cleaning.sor_k"), std::string::npos) << e;
+  e = errorOf("fusion:\n  visibility: raytrace\n");
+  EXPECT_NE(e.find("fusion.visibility"), std::string::npos) << e;
+  e = errorOf("cleaning:\n  crop: sphere\n");
+  EXPECT_NE(e.find("cleaning.crop"), std::string::npos) << e;
+  e = errorOf("odometry:\n  map_voxel_m: -1\n");
+  EXPECT_NE(e.find("odometry."), std::string::npos) << e;
+  EXPECT_NE(e.find("map_voxel_m"), std::string::npos) << e;
+  e = errorOf("refinement:\n  method: sam\n");
+  EXPECT_NE(e.find("sam_checkpoint"), std::string::npos) << e;
+  e = errorOf("- just\n- a list\n");
+  EXPECT_NE(e.find("map of sections"), std::string::npos) << e;
+}
+
+TEST(PipelineOptions, MissingFileIsNamed) {
+  try {
+    loadPipelineOptions("/nonexistent/run.yaml");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/run.yaml"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace crackscan::pipeline

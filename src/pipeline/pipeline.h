@@ -1,0 +1,47 @@
+#pragma once
+// `crackscan run`: odometry (or a handed-in trajectory) -> cleaning -> keyframes -> segmentation
+// -> refinement -> fusion -> measurement -> report, each stage writing into its own folder of
+// --out with a manifest, so that a run can resume from any stage (docs/pipeline.md).
+#include <nlohmann/json.hpp>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "io/point_cloud.h"
+#include "pipeline/options.h"
+#include "pipeline/report.h"
+#include "pipeline/stages.h"
+
+namespace crackscan::pipeline {
+
+struct RunInputs {
+  std::string recording;       ///< ROS1 bag or extractor folder
+  std::string calibration;     ///< calibration YAML (docs/calibration.md)
+  std::string out_dir;
+  std::string gt_dir;          ///< optional simulator ground-truth folder (crackscan simulate --out)
+  std::string trajectory;      ///< optional TUM T_world_imu (IMU clock): replaces the odometry
+  std::optional<Stage> from;   ///< resume from this stage (earlier outputs must exist)
+  std::optional<Stage> to;     ///< stop after this stage
+  std::string config_file;     ///< recorded in the manifest and report
+};
+
+struct RunResult {
+  std::vector<StageTiming> timings;  ///< every stage of this run (resumed ones with their old time)
+  std::string cloud_ply, cracks_json, cracks_csv, report_html, timings_json;
+  nlohmann::json summary;            ///< headline figures (also in report.html)
+  std::vector<std::string> warnings;
+};
+
+/// Runs the stages; logs progress (spdlog) and draws progress bars on stderr. Throws
+/// std::runtime_error naming the file / topic / field on bad input.
+RunResult runPipeline(const RunInputs& inputs, const PipelineOptions& options);
+
+/// Voxel-centroid thinning: one point per occupied voxel of `leaf_m`, at the mean position, every
+/// field averaged. Points are kept in order of first occurrence.
+io::PointCloud voxelThin(const io::PointCloud& cloud, double leaf_m);
+
+/// Where the shipped segmentation model is: $CRACKSCAN_MODEL, ./models, the source tree.
+std::string defaultModelPath();
+
+}  // namespace crackscan::pipeline
