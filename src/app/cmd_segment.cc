@@ -32,15 +32,11 @@ namespace {
 
 // Default model: models/crackseg-default.pt relative to the source tree or the working directory.
 std::string defaultModelPath() {
-  std::vector<fs::path> cands;
-  if (const char* env = std::getenv("CRACKSCAN_MODEL")) cands.emplace_back(env);
-  cands.emplace_back("models/crackseg-default.pt");
 #ifdef CRACKSCAN_SOURCE_DIR
-  cands.emplace_back(fs::path(CRACKSCAN_SOURCE_DIR) / "models/crackseg-default.pt");
+  return seg::defaultModelPath(CRACKSCAN_SOURCE_DIR);
+#else
+  return seg::defaultModelPath();
 #endif
-  for (const auto& c : cands)
-    if (fs::exists(c)) return c.string();
-  return "models/crackseg-default.pt";
 }
 
 std::vector<fs::path> listImages(const std::string& in) {

@@ -21,7 +21,14 @@ bool isImageExt(std::string ext) {
   return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".tif" || ext == ".tiff" || ext == ".bmp";
 }
 
-/// A folder of images named by their stamp in seconds, in time order.
+nlohmann::json poseJson(const Pose& T) {
+  const Quat q(T.linear());
+  const Vec3 t = T.translation();
+  return {{"t", {t.x(), t.y(), t.z()}}, {"q_xyzw", {q.x(), q.y(), q.z(), q.w()}}};
+}
+
+}  // namespace
+
 std::vector<std::pair<TimeNs, std::string>> listImageFolder(const std::string& dir, std::vector<std::string>* warnings) {
   std::vector<std::pair<TimeNs, std::string>> out;
   for (const auto& e : fs::directory_iterator(dir)) {
@@ -39,13 +46,12 @@ std::vector<std::pair<TimeNs, std::string>> listImageFolder(const std::string& d
   return out;
 }
 
-/// Camera model for an image: the calibration's, or a uniformly scaled copy for resized images.
-CameraModel cameraFor(const cv::Mat& img, const CameraModel& cam, const std::string& name, bool* scaled) {
-  *scaled = false;
+CameraModel cameraForImage(const cv::Mat& img, const CameraModel& cam, const std::string& name, bool* scaled) {
+  if (scaled) *scaled = false;
   if (img.cols == cam.width && img.rows == cam.height) return cam;
   const double fx = static_cast<double>(img.cols) / cam.width, fy = static_cast<double>(img.rows) / cam.height;
   if (std::abs(fx - fy) * std::max(cam.width, cam.height) < 1.0) {
-    *scaled = true;
+    if (scaled) *scaled = true;
     CameraModel c = cam.scaled(fx);
     c.width = img.cols;
     c.height = img.rows;
@@ -56,13 +62,6 @@ CameraModel cameraFor(const cv::Mat& img, const CameraModel& cam, const std::str
                               std::to_string(cam.height) + " (not a uniform scale)");
 }
 
-nlohmann::json poseJson(const Pose& T) {
-  const Quat q(T.linear());
-  const Vec3 t = T.translation();
-  return {{"t", {t.x(), t.y(), t.z()}}, {"q_xyzw", {q.x(), q.y(), q.z(), q.w()}}};
-}
-
-}  // namespace
 
 std::string findMask(const std::string& masks_dir, TimeNs stamp, std::size_t index) {
   if (masks_dir.empty()) return "";
@@ -129,7 +128,7 @@ FusionRun fuseRecording(const io::PointCloud& cloud, const Trajectory& trajector
         ViewInput v;
         v.T_world_camera = *T;
         bool scaled = false;
-        v.camera = cameraFor(frame.image, calib.camera, name, &scaled);
+        v.camera = cameraForImage(frame.image, calib.camera, name, &scaled);
         if (scaled && !warned_scale) {
           warned_scale = true;
           run.warnings.push_back(name + ": image size differs from the calibration by a uniform scale; intrinsics scaled");

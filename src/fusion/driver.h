@@ -12,6 +12,15 @@
 
 namespace crackscan::fusion {
 
+/// A folder of images named by their stamp in seconds (`1700000000.100000.jpg`), in time order;
+/// other names are skipped with a warning.
+std::vector<std::pair<TimeNs, std::string>> listImageFolder(const std::string& dir, std::vector<std::string>* warnings);
+
+/// The calibration's camera, or a uniformly scaled copy for resized images (`scaled` tells which).
+/// Throws std::invalid_argument naming `name` when the image is not a uniform scale of the camera.
+CameraModel cameraForImage(const cv::Mat& img, const CameraModel& cam, const std::string& name,
+                           bool* scaled = nullptr);
+
 struct DriverOptions {
   /// A .bag, an extractor folder (images/ lidar/ imu.csv), or a folder of images named
   /// <stamp s>.<ext> (jpg, png, tif, bmp).

@@ -18,43 +18,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-bool isImageExt(std::string ext) {
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".tif" || ext == ".tiff" || ext == ".bmp";
-}
-
-std::vector<std::pair<TimeNs, std::string>> listImages(const std::string& dir, std::vector<std::string>* warnings) {
-  std::vector<std::pair<TimeNs, std::string>> out;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    if (!e.is_regular_file() || !isImageExt(e.path().extension().string())) continue;
-    const std::string stem = e.path().stem().string();
-    char* end = nullptr;
-    const double s = std::strtod(stem.c_str(), &end);
-    if (end == stem.c_str() || *end != '\0' || !std::isfinite(s)) {
-      warnings->push_back(e.path().string() + ": name is not a stamp in seconds; skipped");
-      continue;
-    }
-    out.emplace_back(fromSeconds(s), e.path().string());
-  }
-  std::sort(out.begin(), out.end());
-  return out;
-}
-
-/// The calibration's camera, or a uniformly scaled copy for resized images.
-CameraModel cameraFor(const cv::Mat& img, const CameraModel& cam, const std::string& name) {
-  if (img.cols == cam.width && img.rows == cam.height) return cam;
-  const double fx = static_cast<double>(img.cols) / cam.width, fy = static_cast<double>(img.rows) / cam.height;
-  if (std::abs(fx - fy) * std::max(cam.width, cam.height) < 1.0) {
-    CameraModel c = cam.scaled(fx);
-    c.width = img.cols;
-    c.height = img.rows;
-    return c;
-  }
-  throw std::invalid_argument(name + ": image is " + std::to_string(img.cols) + "x" + std::to_string(img.rows) +
-                              " but the calibration's camera is " + std::to_string(cam.width) + "x" +
-                              std::to_string(cam.height));
-}
-
 /// Cloud points used for planes: within crop_m of a crack-labelled point (all when unlabelled).
 std::vector<std::uint32_t> cropToCracks(const io::PointCloud& cloud, double crop_m) {
   std::vector<std::uint32_t> keep;
@@ -148,7 +111,7 @@ MeasureRun measureRecording(const io::PointCloud& cloud, const Trajectory& traje
       } else {
         MeasureView v;
         v.T_world_camera = *T;
-        v.camera = cameraFor(frame.image, calib.camera, name);
+        v.camera = fusion::cameraForImage(frame.image, calib.camera, name);
         v.image = frame.image;
         v.mask = fusion::readCrackMap(mask_file);
         v.name = name;
@@ -184,7 +147,7 @@ MeasureRun measureRecording(const io::PointCloud& cloud, const Trajectory& traje
   const bool is_dir = fs::is_directory(dir, ec);
   if (is_dir && fs::is_directory(dir / "images", ec)) dir /= "images";
   if (is_dir) {
-    const auto files = listImages(dir.string(), &run.warnings);
+    const auto files = fusion::listImageFolder(dir.string(), &run.warnings);
     if (files.empty()) throw std::runtime_error(dir.string() + ": no images named <stamp s>.<jpg|png|tif|bmp>");
     for (const auto& [stamp, file] : files) {
       const std::string path = file;

@@ -1,5 +1,6 @@
 #include "seg/model_io.h"
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -158,6 +159,17 @@ LoadedModel loadModel(const std::string& weights_path) {
   loadWeightsChecked(*m.net, a, "model '" + weights_path + "'");
   m.net->eval();
   return m;
+}
+
+std::string defaultModelPath(const std::string& source_dir) {
+  namespace fs = std::filesystem;
+  std::vector<fs::path> candidates;
+  if (const char* env = std::getenv("CRACKSCAN_MODEL")) candidates.emplace_back(env);
+  candidates.emplace_back("models/crackseg-default.pt");
+  if (!source_dir.empty()) candidates.emplace_back(fs::path(source_dir) / "models/crackseg-default.pt");
+  for (const auto& c : candidates)
+    if (fs::exists(c)) return c.string();
+  return "models/crackseg-default.pt";
 }
 
 }  // namespace crackscan::seg

@@ -33,6 +33,10 @@ void saveModel(DeepLabV3Plus& net, const Normalization& norm, float threshold,
 /// unexpected or mis-shaped key with both shapes. The net is returned in eval mode.
 LoadedModel loadModel(const std::string& weights_path);
 
+/// The shipped default model: `$CRACKSCAN_MODEL`, else `models/crackseg-default.pt` in the working
+/// directory, else in `source_dir` (the source tree); the first that exists (else the relative path).
+std::string defaultModelPath(const std::string& source_dir = "");
+
 /// Copies weights from an archive into `net`, checking keys and shapes (used by loadModel and
 /// --init). `what` names the source in error messages.
 void loadWeightsChecked(torch::nn::Module& net, torch::serialize::InputArchive& archive,
