@@ -460,10 +460,7 @@ OdometryResult runOdometry(const std::vector<LidarScan>& scans, const std::vecto
       for (const auto& p : out.imu_poses)
         if (imu_poses.empty() || p.t > imu_poses.back().t) imu_poses.push_back(p);
       if (lidar_poses.empty() || out.T_world_imu.t > lidar_poses.back().t) lidar_poses.push_back(out.T_world_imu);
-      auto& d = res.dense;
-      d.p_world.insert(d.p_world.end(), out.dense.p_world.begin(), out.dense.p_world.end());
-      d.intensity.insert(d.intensity.end(), out.dense.intensity.begin(), out.dense.intensity.end());
-      d.time_s.insert(d.time_s.end(), out.dense.time_s.begin(), out.dense.time_s.end());
+      res.dense.append(out.dense);
       res.dense_scan.insert(res.dense_scan.end(), out.dense.p_world.size(), static_cast<std::uint32_t>(i));
     }
     if (progress) progress(i + 1, scans.size());

@@ -62,6 +62,12 @@ struct DensePoints {
   std::vector<Eigen::Vector3f> p_world;
   std::vector<float> intensity;
   std::vector<double> time_s;  ///< absolute point time [s]
+  std::size_t size() const { return p_world.size(); }
+  void append(const DensePoints& other) {
+    p_world.insert(p_world.end(), other.p_world.begin(), other.p_world.end());
+    intensity.insert(intensity.end(), other.intensity.begin(), other.intensity.end());
+    time_s.insert(time_s.end(), other.time_s.begin(), other.time_s.end());
+  }
 };
 
 struct ScanOutput {

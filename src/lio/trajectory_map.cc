@@ -71,10 +71,7 @@ OdometryResult mapWithTrajectory(const std::vector<LidarScan>& scans, const Traj
     res.report.total_time_s += out.stats.time_ms * 1e-3;
     res.scans.push_back(out.stats);
     if (out.has_pose && (lidar.empty() || out.T_world_imu.t > lidar.back().t)) lidar.push_back(out.T_world_imu);
-    auto& d = res.dense;
-    d.p_world.insert(d.p_world.end(), out.dense.p_world.begin(), out.dense.p_world.end());
-    d.intensity.insert(d.intensity.end(), out.dense.intensity.begin(), out.dense.intensity.end());
-    d.time_s.insert(d.time_s.end(), out.dense.time_s.begin(), out.dense.time_s.end());
+    res.dense.append(out.dense);
     res.dense_scan.insert(res.dense_scan.end(), out.dense.p_world.size(), static_cast<std::uint32_t>(i));
     if (progress) progress(i + 1, scans.size());
   }
