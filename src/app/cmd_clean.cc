@@ -62,7 +62,7 @@ void runClean(CleanArgs a) {
 }
 
 struct EvalCloudArgs {
-  std::string cloud, gt_dir, est_trajectory;
+  std::string cloud, gt_dir, est_trajectory, align = "first";
   bool json = false;
   cloud::CloudEvalOptions options;
 };
@@ -81,7 +81,7 @@ void runEvalCloud(const EvalCloudArgs& a) {
   Pose T_gt_est = Pose::Identity();
   if (!a.est_trajectory.empty()) {
     if (a.gt_dir.empty()) throw std::runtime_error("--est-trajectory needs --gt-dir (gt_body.tum)");
-    T_gt_est = gtFromEstFrame(a.est_trajectory, a.gt_dir);
+    T_gt_est = gtFromEstFrame(a.est_trajectory, a.gt_dir, a.align);
     for (auto& p : c.xyz) p = (T_gt_est * p.cast<double>()).cast<float>();
   }
   const cloud::CloudMetrics m = cloud::evaluateCloud(c.xyz, gt, a.options);
@@ -160,6 +160,9 @@ void addCleanCommand(CLI::App& app) {
   ec->add_option("--cloud", e.cloud, "cloud (.pcd or .ply)")->required()->check(CLI::ExistingFile);
   ec->add_option("--gt-dir", e.gt_dir, "simulator output folder (object.json; gt_body.tum for --est-trajectory)")
       ->check(CLI::ExistingDirectory);
+  ec->add_option("--align", e.align, "frame relation for --est-trajectory: first (first pose) or se3 (Umeyama fit)")
+      ->check(CLI::IsMember({"first", "se3"}))
+      ->capture_default_str();
   ec->add_option("--est-trajectory", e.est_trajectory,
                  "odometry trajectory (TUM): moves the cloud from the first IMU frame into the GT frame")
       ->check(CLI::ExistingFile);

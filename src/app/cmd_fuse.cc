@@ -82,7 +82,7 @@ void addFuseCommand(CLI::App& app) {
   auto* fuse = app.add_subcommand("fuse", "Project colours and crack maps from the images onto the cloud");
   static std::string cloud_path, traj_path, calib_path, images, masks, out_dir, visibility = "zbuffer";
   static std::string traj_frame = "imu", tum_order = "xyzw";
-  static bool json_out = false, no_keyframes = false;
+  static bool json_out = false, no_keyframes = false, no_back_face = false;
   static fusion::FusionOptions fo;
   static fusion::KeyframeOptions ko;
   fuse->add_option("--cloud", cloud_path, "cleaned cloud (.ply or .pcd)")->required()->check(CLI::ExistingFile);
@@ -109,6 +109,9 @@ void addFuseCommand(CLI::App& app) {
   fuse->add_option("--max-incidence", fo.max_incidence_deg, "[deg] ignore views more oblique than this (90 = off)")
       ->capture_default_str();
   fuse->add_flag("--no-keyframes", no_keyframes, "fuse every image");
+  fuse->add_flag("--normals-outward", fo.normals_outward,
+                 "the cloud's normals point out of the surface (e.g. fusion_gt_cloud surface): back-face culling");
+  fuse->add_flag("--no-back-face", no_back_face, "keep views that see a surface from behind");
   fuse->add_option("--kf-translation", ko.min_translation_m, "[m] keyframe translation")->capture_default_str();
   fuse->add_option("--kf-rotation", ko.min_rotation_deg, "[deg] keyframe rotation")->capture_default_str();
   fuse->add_option("--kf-overlap", ko.min_overlap, "keyframe when the frustum overlap drops below this")->capture_default_str();
@@ -122,6 +125,7 @@ void addFuseCommand(CLI::App& app) {
     o.fusion.visibility = fusion::visibilityMethodFromString(visibility);
     o.keyframes = ko;
     o.keyframes.enabled = !no_keyframes;
+    o.fusion.back_face_culling = !no_back_face;
     o.fusion.check();
     o.keyframes.check();
     const Calibration calib = loadCalibration(calib_path);
@@ -160,11 +164,17 @@ void addFuseCommand(CLI::App& app) {
                      {"visibility", visibility},
                      {"visibility_tests", r.visibility_tests},
                      {"normals_estimated", r.normals_estimated},
+                     {"back_face_culling", r.back_face_culling},
+                     {"back_facing_rejected", r.back_facing},
+                     {"normals_towards_sensor", run.normals_towards_sensor},
                      {"median_spacing_mm", r.median_spacing_m * 1e3},
                      {"seconds_in_images", seconds},
                      {"outputs", {ply, pcd, (fs::path(out_dir) / "images.json").string()}},
                      {"warnings", run.warnings.size()}};
     writeFileAtomically((fs::path(out_dir) / "summary.json").string(), s.dump(1) + "\n");
+    if (!r.back_face_culling)
+      spdlog::warn("no back-face culling: the cloud has no per-point time to orient its normals by (pass --normals-outward "
+                   "if they already point out of the surface)");
     spdlog::info("fused {} of {} images ({} out of range, {} not keyframes, {} without cloud points); {} of {} points "
                  "observed, {} crack points -> {}",
                  run.fused, run.images.size(), run.out_of_range, run.not_keyframe, run.no_points, r.observed_points,
@@ -175,7 +185,7 @@ void addFuseCommand(CLI::App& app) {
   // ---------------------------------------------------------------- eval semantic
   auto* eval = evalCommand(app);
   auto* sem = eval->add_subcommand("semantic", "Crack-point precision/recall/IoU of a fused cloud against the simulator's GT");
-  static std::string sem_cloud, gt_dir, scene_arg, sem_est;
+  static std::string sem_cloud, gt_dir, scene_arg, sem_est, sem_align = "first";
   static bool sem_json = false, sem_observed_only = false;
   static double tol_mm = 0.0, ntol_mm = 10.0, class_radius_mm = 20.0, tolerant_mm = -1.0, resolvable_factor = 2.0;
   static std::vector<double> edges{0.2, 0.5, 1.0};
@@ -191,6 +201,9 @@ void addFuseCommand(CLI::App& app) {
                   "'resolvable' crack points: width >= this x the local point spacing")
       ->capture_default_str();
   sem->add_option("--scene", scene_arg, "scene preset or YAML: colour error against the true albedo");
+  sem->add_option("--align", sem_align, "frame relation for --est-trajectory: first (first pose) or se3 (Umeyama fit)")
+      ->check(CLI::IsMember({"first", "se3"}))
+      ->capture_default_str();
   sem->add_option("--est-trajectory", sem_est, "trajectory of an odometry-frame cloud: moves it into the GT frame")
       ->check(CLI::ExistingFile);
   sem->add_flag("--observed-only", sem_observed_only,
@@ -199,7 +212,7 @@ void addFuseCommand(CLI::App& app) {
   sem->callback([] {
     io::PointCloud cloud = io::readCloud(sem_cloud);
     if (!sem_est.empty()) {
-      const Pose T_gt_est = gtFromEstFrame(sem_est, gt_dir);
+      const Pose T_gt_est = gtFromEstFrame(sem_est, gt_dir, sem_align);
       for (auto& p : cloud.xyz) p = (T_gt_est * p.cast<double>()).cast<float>();
     }
     const auto cracks = fusion::readGtCracks((fs::path(gt_dir) / "cracks.json").string());
@@ -289,13 +302,16 @@ void addFuseCommand(CLI::App& app) {
   // ---------------------------------------------------------------- eval projection
   auto* proj = eval->add_subcommand(
       "projection", "Projection consistency: reference stations projected with the fused keyframes' poses vs the true crack centre line");
-  static std::string pj_images, pj_gt, pj_calib, pj_est, pj_scene;
+  static std::string pj_images, pj_gt, pj_calib, pj_est, pj_scene, pj_align = "first";
   static bool pj_json = false;
   static double pj_half_mm = 20.0;
   proj->add_option("--images-json", pj_images, "images.json of `crackscan fuse` (keyframe poses)")->required()->check(CLI::ExistingFile);
   proj->add_option("--gt-dir", pj_gt, "simulator output (stations.csv, cracks.json, gt_camera.tum, calibration.yaml)")
       ->required()->check(CLI::ExistingDirectory);
   proj->add_option("--calib", pj_calib, "calibration of the fused images (default: GT_DIR/calibration.yaml)")->check(CLI::ExistingFile);
+  proj->add_option("--align", pj_align, "frame relation for --est-trajectory: first (first pose) or se3 (Umeyama fit)")
+      ->check(CLI::IsMember({"first", "se3"}))
+      ->capture_default_str();
   proj->add_option("--est-trajectory", pj_est, "the trajectory fusion used, if in the odometry frame (moves poses into the GT frame)")
       ->check(CLI::ExistingFile);
   proj->add_option("--scene", pj_scene, "scene preset or YAML: stations hidden behind other surfaces are not counted");
@@ -307,7 +323,7 @@ void addFuseCommand(CLI::App& app) {
     const auto stations = fusion::readStations((gt / "stations.csv").string());
     const auto cracks = fusion::readGtCracks((gt / "cracks.json").string());
     const Trajectory truth = io::readTum((gt / "gt_camera.tum").string());
-    const Pose T_gt_est = pj_est.empty() ? Pose::Identity() : gtFromEstFrame(pj_est, pj_gt);
+    const Pose T_gt_est = pj_est.empty() ? Pose::Identity() : gtFromEstFrame(pj_est, pj_gt, pj_align);
     nlohmann::json ij;
     {
       std::ifstream f(pj_images);

@@ -8,9 +8,11 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <stdexcept>
 
 #include "core/atomic_file.h"
+#include "fusion/normals.h"
 
 namespace crackscan::fusion {
 namespace fs = std::filesystem;
@@ -88,6 +90,42 @@ cv::Mat readCrackMap(const std::string& path) {
   return m;
 }
 
+namespace {
+
+// LiDAR origin at each point's time, then orientNormalsTowards (writes nx ny nz back).
+void orientTowardsLidar(io::PointCloud* cloud, const Trajectory& trajectory, TrajectoryFrame frame,
+                        const Calibration& calib, FusionRun* run) {
+  const std::size_t n = cloud->size();
+  const auto& time = cloud->field("time");
+  const Pose T_body_lidar = frame == TrajectoryFrame::kImu ? calib.T_imu_lidar : calib.T_lidar_camera.inverse();
+  std::vector<Eigen::Vector3f> origins(n, Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
+  std::vector<Eigen::Vector3f> normals(n);
+  auto &nx = cloud->fields.at("nx"), &ny = cloud->fields.at("ny"), &nz = cloud->fields.at("nz");
+  for (std::size_t i = 0; i < n; ++i) {
+    normals[i] = Eigen::Vector3d(nx[i], ny[i], nz[i]).cast<float>();
+    if (!std::isfinite(time[i])) continue;
+    const auto T = trajectory.tryAt(static_cast<TimeNs>(std::llround(time[i] * 1e9)));
+    if (T) origins[i] = (*T * T_body_lidar).translation().cast<float>();
+  }
+  orientNormalsTowards(cloud->xyz, origins, &normals);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!origins[i].allFinite()) {
+      ++run->normals_without_origin;
+      normals[i].setZero();  // unknown side: no back-face test for this point
+    } else {
+      ++run->normals_towards_sensor;
+    }
+    nx[i] = normals[i].x();
+    ny[i] = normals[i].y();
+    nz[i] = normals[i].z();
+  }
+  if (run->normals_without_origin > 0)
+    run->warnings.push_back("normals: " + std::to_string(run->normals_without_origin) + " of " + std::to_string(n) +
+                            " points have a time outside the trajectory; no back-face test for them");
+}
+
+}  // namespace
+
 FusionRun fuseRecording(const io::PointCloud& cloud, const Trajectory& trajectory, const Calibration& calib,
                         const DriverOptions& o) {
   o.fusion.check();
@@ -98,7 +136,17 @@ FusionRun fuseRecording(const io::PointCloud& cloud, const Trajectory& trajector
     throw std::runtime_error(o.masks_dir + ": masks folder does not exist");
 
   FusionRun run;
-  FusionAccumulator acc(cloud, o.fusion);
+  FusionOptions fopt = o.fusion;
+  const io::PointCloud* fused_cloud = &cloud;
+  io::PointCloud oriented;
+  const bool can_orient = cloud.has("nx") && cloud.has("ny") && cloud.has("nz") && cloud.has("time");
+  if (fopt.back_face_culling && !fopt.normals_outward && can_orient) {
+    oriented = cloud;
+    orientTowardsLidar(&oriented, trajectory, o.trajectory_frame, calib, &run);
+    fopt.normals_outward = true;
+    fused_cloud = &oriented;
+  }
+  FusionAccumulator acc(*fused_cloud, fopt);
   KeyframeSelector selector(acc.points(), calib.camera, o.keyframes, o.fusion);
   std::size_t index = 0;
   bool warned_scale = false;

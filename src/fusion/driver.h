@@ -55,12 +55,16 @@ struct FusionRun {
   FusionResult result;
   std::vector<ImageRecord> images;
   std::size_t fused = 0, out_of_range = 0, not_keyframe = 0, no_points = 0, without_mask = 0;
+  /// Normals turned towards the LiDAR origin at the point's `time` (a dense-map cloud with nx ny nz
+  /// and time); points whose time is outside the trajectory keep theirs (and are not culled).
+  std::size_t normals_towards_sensor = 0, normals_without_origin = 0;
   std::vector<std::string> warnings;  ///< also names every skipped out-of-range image
   io::ReadReport read_report;
 };
 
 /// Throws std::runtime_error for unreadable inputs and std::invalid_argument (naming the file)
-/// for an image or mask of the wrong size.
+/// for an image or mask of the wrong size. With back-face culling on and a cloud that has nx ny nz
+/// and a per-point `time` [s], its normals are first oriented towards the LiDAR at that time.
 FusionRun fuseRecording(const io::PointCloud& cloud, const Trajectory& trajectory, const Calibration& calib,
                         const DriverOptions& options);
 

@@ -56,6 +56,33 @@ TEST(SemanticEval, FootprintGroundTruthAndPerfectPrediction) {
   EXPECT_DOUBLE_EQ(m.observed_fraction, 1.0);
 }
 
+// A crack that runs along y on the bottom face z = 0 up to the edge y = 0, then up the side face
+// y = 0, meandering 2 mm sideways in x within 8 mm. Side points just above the edge at the bottom
+// crack's x lie within the normal tolerance of the bottom segment, but are not in the crack.
+TEST(SemanticEval, CrackOverAnEdgeIsJudgedOnTheNearestFace) {
+  GtCrack c;
+  for (int i = 0; i <= 20; ++i) {  // bottom: (0, -0.02 .. 0, 0), normal -z
+    c.points.emplace_back(0.0, -0.02 + 0.001 * i, 0.0);
+    c.normals.emplace_back(0, 0, -1);
+    c.width_mm.push_back(1.0);
+  }
+  for (int i = 1; i <= 20; ++i) {  // side: x = 2 mm * min(1, z / 8 mm), outward normal +y
+    const double z = 0.001 * i;
+    c.points.emplace_back(0.002 * std::min(1.0, z / 0.008), 0.0, z);
+    c.normals.emplace_back(0, 1, 0);
+    c.width_mm.push_back(1.0);
+  }
+  SemanticEvalOptions o;
+  ASSERT_GE(o.normal_tolerance_m, 0.009);  // the case needs the bottom segment within reach
+  // Side points at z = 9 mm: at x = 0 (under the bottom crack's end, 2 mm off the side crack) and
+  // at x = 2 mm (on the side crack).
+  const std::vector<Eigen::Vector3f> pts{{0.f, 0.f, 0.009f}, {0.002f, 0.f, 0.009f}, {0.f, -0.01f, 0.f}};
+  const PointGroundTruth gt = crackGroundTruth(pts, {c}, o);
+  EXPECT_EQ(gt.is_crack[0], 0);
+  EXPECT_EQ(gt.is_crack[1], 1);
+  EXPECT_EQ(gt.is_crack[2], 1);
+}
+
 TEST(SemanticEval, MetricsCountErrorsAndUnobservedPoints) {
   const GtCrack c = straightCrack();
   std::vector<Eigen::Vector3f> pts{{0.1f, 0, 0}, {0.1f, 0.01f, 0}, {0.15f, 0, 0}, {0.5f, 0.5f, 0}};

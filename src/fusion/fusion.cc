@@ -4,6 +4,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -81,6 +82,7 @@ FusionAccumulator::FusionAccumulator(const io::PointCloud& cloud, const FusionOp
       res_.warnings.push_back("normals: " + std::to_string(nr.failed) + " of " + std::to_string(n) +
                               " points had fewer than 3 neighbours (zero normal)");
   }
+  res_.back_face_culling = opt_.back_face_culling && opt_.normals_outward && !res_.normals_estimated;
   spacing_m_ = res_.normals_estimated ? res_.median_spacing_m : medianPointSpacing(xyz_);
   if (!res_.normals_estimated) res_.median_spacing_m = spacing_m_;
   top_.assign(n * opt_.top_views, Obs{0, -1, 0, 0, 0});
@@ -142,6 +144,9 @@ ViewStats FusionAccumulator::addView(const ViewInput& view) {
   const Eigen::Matrix3f R_world_camera = view.T_world_camera.linear().cast<float>();
   const double cos_max_inc = std::cos(opt_.max_incidence_deg * M_PI / 180.0);
   const bool incidence_test = opt_.max_incidence_deg < 90.0;
+  const bool cull_back = res_.back_face_culling;
+  const float back_tol = static_cast<float>(opt_.back_face_tolerance);
+  std::atomic<std::uint64_t> back_facing{0};
   const std::size_t N = opt_.top_views;
   const bool grey = view.image.channels() == 1;
   std::vector<std::uint8_t> used(fp.index.size(), 0);
@@ -154,6 +159,11 @@ ViewStats FusionAccumulator::addView(const ViewInput& view) {
       Eigen::Vector3f& nrm = res_.normals[i];
       const Eigen::Vector3f ray_world = R_world_camera * fp.p_camera[k] / fp.p_camera[k].norm();  // camera -> point
       if (incidence_test && nrm.squaredNorm() > 0 && std::abs(nrm.dot(ray_world)) < cos_max_inc) continue;
+      // Outward normal and camera-to-point ray point the same way: the camera is behind the surface.
+      if (cull_back && nrm.dot(ray_world) > back_tol) {
+        back_facing.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
       used[k] = 1;
       const double w = viewWeight(pc, opt_);
       const double u = fp.pixel[k].x(), v = fp.pixel[k].y();
@@ -178,11 +188,13 @@ ViewStats FusionAccumulator::addView(const ViewInput& view) {
       for (std::size_t j = last; j > pos; --j) slots[j] = slots[j - 1];
       slots[pos] = o;
       if (cnt < N) ntop_[i] = static_cast<std::uint8_t>(cnt + 1);
-      // Orient the normal towards the best view.
-      if (pos == 0 && nrm.squaredNorm() > 0 && nrm.dot(ray_world) > 0) nrm = -nrm;
+      // Without outward normals: orient the normal towards the best view.
+      if (!cull_back && pos == 0 && nrm.squaredNorm() > 0 && nrm.dot(ray_world) > 0) nrm = -nrm;
     }
   });
   (void)c_world;
+  res_.back_facing += back_facing.load();
+  st.back_facing = back_facing.load();
   st.visible_points = static_cast<std::size_t>(std::count(used.begin(), used.end(), 1));
   ++res_.views;
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -33,6 +33,7 @@ struct ViewInput {
 struct ViewStats {
   std::size_t frustum_points = 0;  ///< inside the frustum
   std::size_t visible_points = 0;  ///< passed the visibility test (and incidence limit)
+  std::size_t back_facing = 0;     ///< visible in the depth test but seen from behind (culled)
   bool hpr_failed = false;         ///< qhull failed; the z-buffer was used for this view
   double zbuffer_scale = 0;        ///< z-buffer resolution used (0 = not used)
   std::string hpr_error;
@@ -41,7 +42,7 @@ struct ViewStats {
 
 struct FusionResult {
   std::vector<std::array<std::uint8_t, 3>> rgb;  ///< weighted mean colour (0 where unobserved)
-  std::vector<Eigen::Vector3f> normals;          ///< given or estimated; oriented towards the best view
+  std::vector<Eigen::Vector3f> normals;          ///< given or estimated; outward, else towards the best view
   std::vector<float> crack_prob;                 ///< [0, 1] weighted over the top views with labels
   std::vector<std::uint8_t> crack_label;         ///< crack_prob >= label_threshold
   std::vector<std::uint16_t> view_count;         ///< views that saw the point (not only the top N)
@@ -51,6 +52,8 @@ struct FusionResult {
   std::size_t views = 0;
   std::uint64_t visibility_tests = 0;  ///< point-view pairs tested for visibility
   bool normals_estimated = false;
+  bool back_face_culling = false;      ///< whether back-facing views were ignored (outward normals known)
+  std::uint64_t back_facing = 0;       ///< point-view pairs rejected as back-facing
   double median_spacing_m = 0;         ///< from the normal estimation (0 when normals were given)
   std::vector<ViewStats> view_stats;
   std::vector<std::string> warnings;

@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "fusion/driver.h"
+#include "fusion/normals.h"
 #include "fusion/poses.h"
 #include "fusion/test_scene.h"
 #include "io/ply.h"
@@ -207,6 +208,71 @@ TEST(Fusion, DegenerateInputs) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("top_views"), std::string::npos);
   }
+}
+
+// A lone patch whose outward normal points down (the bottom face of a slab), seen from above: the
+// depth test passes it (nothing is in front), only back-face culling can reject it.
+TEST(Fusion, BackFaceCullingRejectsSurfacesSeenFromBehind) {
+  const CameraModel cam = testing::smallCamera();
+  std::vector<Eigen::Vector3f> pts;
+  for (int i = -20; i <= 20; ++i)
+    for (int j = -20; j <= 20; ++j) pts.emplace_back(0.005f * i, 0.005f * j, 0.0f);
+  io::PointCloud cloud = testing::toCloud(pts);
+  cloud.setField("nx", std::vector<double>(pts.size(), 0.0));
+  cloud.setField("ny", std::vector<double>(pts.size(), 0.0));
+  cloud.setField("nz", std::vector<double>(pts.size(), -1.0));
+  ViewInput v;
+  v.camera = cam;
+  v.image = cv::Mat(cam.height, cam.width, CV_8UC3, cv::Scalar(90, 90, 90));
+  v.T_world_camera = testing::lookAt({0.02, 0.01, 0.5}, {0, 0, 0});
+  FusionOptions o;
+  o.normals_outward = true;
+  const FusionResult culled = fuseViews(cloud, {v}, o);
+  EXPECT_TRUE(culled.back_face_culling);
+  EXPECT_EQ(culled.observed_points, 0u);
+  EXPECT_EQ(culled.back_facing, pts.size());
+  // Seen from below the same patch is front-facing and kept, normals unchanged.
+  ViewInput below = v;
+  below.T_world_camera = testing::lookAt({0.02, 0.01, -0.5}, {0, 0, 0});
+  const FusionResult front = fuseViews(cloud, {below}, o);
+  EXPECT_EQ(front.observed_points, pts.size());
+  EXPECT_EQ(front.back_facing, 0u);
+  EXPECT_FLOAT_EQ(front.normals[0].z(), -1.0f);
+  // Normals of unknown sign (normals_outward = false): no culling, the paper's behaviour, and the
+  // normal is turned towards the view.
+  o.normals_outward = false;
+  const FusionResult paper = fuseViews(cloud, {v}, o);
+  EXPECT_FALSE(paper.back_face_culling);
+  EXPECT_EQ(paper.observed_points, pts.size());
+  EXPECT_FLOAT_EQ(paper.normals[0].z(), 1.0f);
+  // Off by option.
+  o.normals_outward = true;
+  o.back_face_culling = false;
+  EXPECT_EQ(fuseViews(cloud, {v}, o).observed_points, pts.size());
+}
+
+TEST(Fusion, NormalsOrientedTowardsTheirSensorOrigin) {
+  // Box faces scanned from outside: each point's origin lies outside along its true normal.
+  TestScene scene;
+  const auto pts = scene.samplePoints(0.01);
+  std::vector<Eigen::Vector3f> origins, normals;
+  std::size_t expected_flips = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const Eigen::Vector3f n = scene.normalAt(pts[i].cast<double>()).cast<float>();
+    origins.push_back(pts[i] + 0.4f * n + Eigen::Vector3f(0.05f, -0.03f, 0.02f));
+    const bool flip = i % 3 == 0;  // PCA normals have an arbitrary sign
+    expected_flips += flip;
+    normals.push_back(flip ? Eigen::Vector3f(-n) : n);
+  }
+  origins[1] = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());  // unknown: left alone
+  normals[1] = -normals[1];
+  EXPECT_EQ(orientNormalsTowards(pts, origins, &normals), expected_flips);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const Eigen::Vector3f n = scene.normalAt(pts[i].cast<double>()).cast<float>();
+    ASSERT_FLOAT_EQ(normals[i].dot(n), i == 1 ? -1.0f : 1.0f) << i;
+  }
+  origins.pop_back();
+  EXPECT_THROW(orientNormalsTowards(pts, origins, &normals), std::invalid_argument);
 }
 
 TEST(Fusion, OutputCloudHasTheDocumentedFieldsAndTypes) {

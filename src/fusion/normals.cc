@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <stdexcept>
+#include <string>
 
 namespace crackscan::fusion {
 namespace {
@@ -170,6 +172,25 @@ double medianPointSpacing(const std::vector<Eigen::Vector3f>& points, std::size_
   if (d.empty()) return 0.0;
   std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
   return d[d.size() / 2];
+}
+
+std::size_t orientNormalsTowards(const std::vector<Eigen::Vector3f>& points,
+                                 const std::vector<Eigen::Vector3f>& origins,
+                                 std::vector<Eigen::Vector3f>* normals) {
+  if (origins.size() != points.size() || normals->size() != points.size())
+    throw std::invalid_argument("orientNormalsTowards: " + std::to_string(points.size()) + " points, " +
+                                std::to_string(origins.size()) + " origins, " + std::to_string(normals->size()) +
+                                " normals");
+  std::size_t flipped = 0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    Eigen::Vector3f& n = (*normals)[i];
+    if (!origins[i].allFinite() || n.squaredNorm() == 0) continue;
+    if (n.dot(origins[i] - points[i]) < 0) {
+      n = -n;
+      ++flipped;
+    }
+  }
+  return flipped;
 }
 
 }  // namespace crackscan::fusion

@@ -39,6 +39,14 @@ struct NormalsResult {
 /// Sign is arbitrary; fusion orients it towards the best view.
 NormalsResult estimateNormals(const std::vector<Eigen::Vector3f>& points, int k);
 
+/// Turns each normal to face the sensor origin that measured its point, which makes the normals
+/// of a surface scanned from outside point out of it (needed for back-face culling). Zero normals
+/// and points whose origin is not finite are left alone. Returns the number of normals flipped.
+/// Throws std::invalid_argument when the three vectors differ in length.
+std::size_t orientNormalsTowards(const std::vector<Eigen::Vector3f>& points,
+                                 const std::vector<Eigen::Vector3f>& origins,
+                                 std::vector<Eigen::Vector3f>* normals);
+
 /// Median nearest-neighbour distance [m] over up to `samples` points (0 for < 2 points).
 double medianPointSpacing(const std::vector<Eigen::Vector3f>& points, std::size_t samples = 20000);
 

@@ -31,6 +31,7 @@ void FusionOptions::check() const {
   require(zbuffer_tolerance_m >= 0, "zbuffer_tolerance_m", "must not be negative");
   require(zbuffer_tolerance_rel >= 0, "zbuffer_tolerance_rel", "must not be negative");
   require(max_incidence_deg > 0 && max_incidence_deg <= 90, "max_incidence_deg", "must be in (0, 90]");
+  require(back_face_tolerance >= -1 && back_face_tolerance < 1, "back_face_tolerance", "must be in [-1, 1) (a cosine)");
   require(lambda1 >= 0 && lambda2 >= 0 && lambda1 + lambda2 > 0, "lambda1/lambda2",
           "must be non-negative and not both zero");
   require(ideal_distance_m > 0, "ideal_distance_m", "must be positive");

@@ -36,6 +36,14 @@ struct FusionOptions {
   /// Optional incidence test with the point normal: views seeing the surface at more than this
   /// angle from its normal are ignored (90 = off, as in the paper) [deg].
   double max_incidence_deg = 90.0;
+  /// Back-face culling: a view that sees a point's surface from behind (outward normal n and
+  /// camera-to-point ray r with n.r > back_face_tolerance) is ignored. It needs outward normals:
+  /// `normals_outward` (the cloud's nx ny nz point out of the surface), or the driver orients them
+  /// towards the LiDAR origin at each point's `time` (dense-map clouds). Without either it is off,
+  /// and each normal is turned towards its best view instead (the paper's behaviour).
+  bool back_face_culling = true;
+  double back_face_tolerance = 0.1;  ///< [-] cosine; 0.1 lets views up to ~96 deg from the normal through
+  bool normals_outward = false;      ///< the input normals are oriented out of the surface
 
   // Weights (paper section 3.3): w = l1 S1 + l2 S2,
   // S1 = cos(angle between camera-to-point ray and optical axis), S2 = exp(-(d - d0)^2 / (2 sigma^2)).

@@ -118,7 +118,10 @@ PointGroundTruth crackGroundTruth(const std::vector<Eigen::Vector3f>& xyz, const
       const Vec3 p = xyz[k].cast<double>();
       const auto it = grid.find(key(ci(p.x()), ci(p.y()), ci(p.z())));
       if (it == grid.end()) continue;
-      double best = std::numeric_limits<double>::infinity(), best_w = 0;
+      // The nearest segment in 3D decides: near an edge a point on one face can lie within the
+      // normal tolerance of the other face's segment, whose in-plane distance would then ignore
+      // how far the crack has meandered on this face.
+      double best = std::numeric_limits<double>::infinity(), best_w = 0, best_3d = best;
       bool inside = false;
       for (const Segment& s : it->second) {
         const GtCrack& c = *s.crack;
@@ -136,10 +139,12 @@ PointGroundTruth crackGroundTruth(const std::vector<Eigen::Vector3f>& xyz, const
         }
         if (dn > o.normal_tolerance_m) continue;
         const double w = (1 - t) * c.width_mm[s.i] + t * c.width_mm[j];
-        if (dt < 0.5e-3 * w + o.tolerance_m) inside = true;
-        if (dt < best) {
+        const double d3 = d.norm();
+        if (d3 < best_3d) {
+          best_3d = d3;
           best = dt;
           best_w = w;
+          inside = dt < 0.5e-3 * w + o.tolerance_m;
         }
       }
       gt.is_crack[k] = inside ? 1 : 0;

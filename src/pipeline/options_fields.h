@@ -140,6 +140,9 @@ void visitFields(fusion::FusionOptions& o, V& v) {
   v("zbuffer_tolerance_m", o.zbuffer_tolerance_m, "[m] depth tolerance");
   v("zbuffer_tolerance_rel", o.zbuffer_tolerance_rel, "relative depth tolerance");
   v("max_incidence_deg", o.max_incidence_deg, "[deg] ignore more oblique views (90 = off)");
+  v("back_face_culling", o.back_face_culling, "ignore views from behind the surface (normals oriented to the LiDAR)");
+  v("back_face_tolerance", o.back_face_tolerance, "cosine: n.ray above this is back-facing");
+  v("normals_outward", o.normals_outward, "the cleaned cloud's normals already point out of the surface");
   v("lambda1", o.lambda1, "weight of S1 = cos(angle to the optical axis)");
   v("lambda2", o.lambda2, "weight of S2 = exp(-(d - d0)^2 / 2 sigma^2)");
   v("ideal_distance_m", o.ideal_distance_m, "[m] d0");
