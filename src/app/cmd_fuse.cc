@@ -103,6 +103,8 @@ void addFuseCommand(CLI::App& app) {
   fuse->add_option("--zbuffer-splat", fo.zbuffer_splat_px, "[buffer px] splat radius")->capture_default_str();
   fuse->add_option("--zbuffer-tolerance", fo.zbuffer_tolerance_m, "[m] absolute depth tolerance")->capture_default_str();
   fuse->add_option("--top-views", fo.top_views, "views kept per point")->capture_default_str();
+  fuse->add_option("--incidence-power", fo.incidence_weight_power, "weight x cos(incidence)^p (0 = the paper's weights)")
+      ->capture_default_str();
   fuse->add_option("--ideal-distance", fo.ideal_distance_m, "[m] d0 of the range weight S2")->capture_default_str();
   fuse->add_option("--distance-sigma", fo.distance_sigma_m, "[m] sigma of the range weight S2")->capture_default_str();
   fuse->add_option("--max-depth", fo.max_depth_m, "[m] frustum far limit")->capture_default_str();
@@ -112,6 +114,8 @@ void addFuseCommand(CLI::App& app) {
   fuse->add_flag("--normals-outward", fo.normals_outward,
                  "the cloud's normals point out of the surface (e.g. fusion_gt_cloud surface): back-face culling");
   fuse->add_flag("--no-back-face", no_back_face, "keep views that see a surface from behind");
+  fuse->add_option("--back-face-tolerance", fo.back_face_tolerance, "cosine: a view is back-facing when n.ray exceeds this")
+      ->capture_default_str();
   fuse->add_option("--kf-translation", ko.min_translation_m, "[m] keyframe translation")->capture_default_str();
   fuse->add_option("--kf-rotation", ko.min_rotation_deg, "[deg] keyframe rotation")->capture_default_str();
   fuse->add_option("--kf-overlap", ko.min_overlap, "keyframe when the frustum overlap drops below this")->capture_default_str();

@@ -165,7 +165,10 @@ ViewStats FusionAccumulator::addView(const ViewInput& view) {
         continue;
       }
       used[k] = 1;
-      const double w = viewWeight(pc, opt_);
+      double w = viewWeight(pc, opt_);
+      // Optional preference for views that face the surface (beyond the paper): w *= cos(incidence)^p.
+      if (opt_.incidence_weight_power > 0 && nrm.squaredNorm() > 0)
+        w *= std::pow(std::abs(static_cast<double>(nrm.dot(ray_world))), opt_.incidence_weight_power);
       const double u = fp.pixel[k].x(), v = fp.pixel[k].y();
       Obs o;
       o.w = static_cast<float>(w);

@@ -34,6 +34,7 @@ void FusionOptions::check() const {
   require(back_face_tolerance >= -1 && back_face_tolerance < 1, "back_face_tolerance", "must be in [-1, 1) (a cosine)");
   require(lambda1 >= 0 && lambda2 >= 0 && lambda1 + lambda2 > 0, "lambda1/lambda2",
           "must be non-negative and not both zero");
+  require(incidence_weight_power >= 0, "incidence_weight_power", "must not be negative");
   require(ideal_distance_m > 0, "ideal_distance_m", "must be positive");
   require(distance_sigma_m > 0, "distance_sigma_m", "must be positive");
   require(top_views >= 1 && top_views <= 64, "top_views", "must be in [1, 64]");

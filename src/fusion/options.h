@@ -54,6 +54,9 @@ struct FusionOptions {
   double ideal_distance_m = 0.5;
   double distance_sigma_m = 0.3;  ///< [m] width of the range preference
   std::size_t top_views = 5;      ///< [-] views kept per point (reference code: 5)
+  /// [-] beyond the paper: w is multiplied by cos(angle between the view ray and the point normal)^p,
+  /// so that grazing views (whose pixels smear across the surface) rank below facing ones; 0 = off.
+  double incidence_weight_power = 0.0;
 
   // Labels.
   double label_threshold = 0.5;  ///< [-] crack_label = crack_prob >= threshold

@@ -1,5 +1,6 @@
 // Benchmark / diagnostics of the odometry on the analytic room scene (not a test: prints figures).
 // Usage: lio_bench [duration_s] [scan_voxel_m] [map_voxel_m] [azimuth_steps] [noise 0|1]
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -71,10 +72,22 @@ int main(int argc, char** argv) {
                 s.range_points, s.update_points, s.matched_points, s.iterations, 1e3 * s.residual_rms_m, s.time_ms,
                 s.info_eigenvalues[0], e, er);
   }
+  std::vector<double> wall, cpu;
+  for (const auto& s : res.scans) {
+    wall.push_back(s.time_ms);
+    cpu.push_back(s.cpu_ms);
+  }
+  auto median = [](std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
   const auto ev = evaluateTrajectory(res.lidar_trajectory, gt0);
   std::printf("sim %.1f s; scans %zu; wall mean %.1f ms/scan, max %.1f ms; CPU (all threads) mean %.1f ms/scan"
               " (real time: %.0f ms)\n", sim_s, res.scans.size(), sum_ms / res.scans.size(), max_ms,
               sum_cpu / res.scans.size(), 1e3 / 10.0);
+  std::printf("median per scan: wall %.2f ms, CPU %.2f ms; raw points per sweep %zu\n", median(wall), median(cpu),
+              res.scans.empty() ? std::size_t{0} : res.scans.front().raw_points);
   std::printf("ATE raw %.2f mm (rot %.3f deg), aligned %.2f mm; RPE %.3f %% (%zu pairs)\n", 1e3 * ev.ate_raw.rmse_m,
               ev.ate_raw.rot_rmse_deg, 1e3 * ev.ate_aligned.rmse_m, ev.rpe.trans_percent, ev.rpe.pairs);
   return 0;

@@ -17,6 +17,23 @@
 namespace crackscan::lio {
 namespace {
 
+// exp([theta]x) v by Rodrigues without forming the matrix; for the small angles of one IMU step
+// the coefficients come from their Taylor series (exact to ~1e-13 below 0.05 rad, no trig calls).
+inline Vec3 rotateByExp(const Vec3& theta, const Vec3& v) {
+  const double t2 = theta.squaredNorm();
+  double a, b;  // sin(t) / t, (1 - cos(t)) / t^2
+  if (t2 < 0.0025) {
+    a = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0);
+    b = 0.5 - t2 / 24.0 * (1.0 - t2 / 30.0);
+  } else {
+    const double t = std::sqrt(t2);
+    a = std::sin(t) / t;
+    b = (1.0 - std::cos(t)) / t2;
+  }
+  const Vec3 c = theta.cross(v);
+  return v + a * c + b * theta.cross(c);
+}
+
 constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
 
 double cpuMs() { return 1e3 * static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
@@ -216,9 +233,8 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
                                  [](double t, const Segment& s) { return t < s.t0; });
       const Segment& sg = it == segs.begin() ? segs.front() : *(it - 1);
       const double tau = times[i] - sg.t0;
-      const Mat3 Rj = sg.R * expSO3(sg.w * tau);
       const Vec3 pj = sg.p + sg.v * tau + 0.5 * sg.a_world * tau * tau;
-      const Vec3 p_imu_end = Re_T * (Rj * (R_il * pts[i] + t_il) + pj - pe);
+      const Vec3 p_imu_end = Re_T * (sg.R * rotateByExp(sg.w * tau, R_il * pts[i] + t_il) + pj - pe);
       pts[i] = R_li * (p_imu_end - t_il);
     }
   }
@@ -338,8 +354,8 @@ void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st) 
     Mn.setZero();
     matched = 0;
     double sum_q = 0;
-    std::vector<Eigen::Matrix<double, 6, 1>> rows6;
-    rows6.reserve(n);
+    // Rows are accumulated only over the columns in use (6, or 12 with the extrinsic): the outer
+    // products dominate this loop.
     for (std::size_t i = 0; i < n; ++i) {
       if (!has_plane[i]) continue;
       const Vec3 q = xk.R_il * pts[i] + xk.t_il;
@@ -349,17 +365,21 @@ void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st) 
       if (std::abs(z) > std::min(o_.max_residual_m, o_.residual_gate_factor * std::sqrt(range))) continue;
       const Vec3& nw = planes[i].normal;
       const Vec3 u = xk.R.transpose() * nw;
-      Eigen::Matrix<double, 12, 1> h = Eigen::Matrix<double, 12, 1>::Zero();
-      h.segment<3>(0) = q.cross(u);  // d z / d dtheta = -n^T R [q]x
-      h.segment<3>(3) = nw;
+      Eigen::Matrix<double, 6, 1> h6;
+      h6.head<3>() = q.cross(u);  // d z / d dtheta = -n^T R [q]x
+      h6.tail<3>() = nw;
       if (hcols == 12) {
+        Eigen::Matrix<double, 12, 1> h;
+        h.head<6>() = h6;
         const Vec3 u2 = xk.R_il.transpose() * u;
         h.segment<3>(6) = pts[i].cross(u2);
         h.segment<3>(9) = u;
+        HtH.noalias() += h * h.transpose();
+        Htz.noalias() += h * z;
+      } else {
+        HtH.topLeftCorner<6, 6>().noalias() += h6 * h6.transpose();
+        Htz.head<6>().noalias() += h6 * z;
       }
-      HtH.noalias() += h * h.transpose();
-      Htz.noalias() += h * z;
-      rows6.push_back(h.head<6>());
       sum_q += q.norm();
       Mn.noalias() += nw * nw.transpose();
       ++matched;
@@ -371,13 +391,12 @@ void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st) 
       x_ = xk;  // keep the prior (xk is still the prior when it == 0)
       return;
     }
-    // Degeneracy: J^T J with the rotation columns scaled by the mean lever arm (unitless).
+    // Degeneracy: J^T J with the rotation columns scaled by the mean lever arm (unitless):
+    // M6 = S (sum h6 h6^T) S with S = diag(1 / qbar I3, I3).
     const double qbar = std::max(1e-3, sum_q / static_cast<double>(matched));
-    for (const auto& r6 : rows6) {
-      Eigen::Matrix<double, 6, 1> g = r6;
-      g.head<3>() /= qbar;
-      M6.noalias() += g * g.transpose();
-    }
+    Eigen::Matrix<double, 6, 1> scale;
+    scale << 1 / qbar, 1 / qbar, 1 / qbar, 1, 1, 1;
+    M6 = scale.asDiagonal() * HtH.topLeftCorner<6, 6>() * scale.asDiagonal();
     M6 /= static_cast<double>(matched);
     Mn /= static_cast<double>(matched);
 

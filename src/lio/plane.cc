@@ -17,7 +17,8 @@ std::optional<Plane> fit(std::size_t n, Get get, double threshold, double min_sp
     const Vec3 d = get(i) - mean;
     cov += d * d.transpose();
   }
-  Eigen::SelfAdjointEigenSolver<Mat3> es(cov);
+  Eigen::SelfAdjointEigenSolver<Mat3> es;
+  es.computeDirect(cov);  // closed-form 3x3 (much faster than the iterative solver)
   const Vec3 ev = es.eigenvalues();  // ascending
   // Collinear (or coincident) neighbours do not define a plane.
   if (!(ev(1) > 1e-6 * ev(2))) return std::nullopt;

@@ -87,17 +87,33 @@ void VoxelMap::knn(const Vec3& query, int k, double max_radius, std::vector<Neig
       if (static_cast<int>(out.size()) > k) out.pop_back();
     }
   };
+  // Offsets of the query inside its cell, for lower bounds on the distance to other cells: a cell
+  // whose box is farther than the current k-th neighbour (or max_radius) is skipped unlooked-up.
+  const double ox = query.x() - cx * cell_, oy = query.y() - cy * cell_, oz = query.z() - cz * cell_;
+  auto gap = [this](int d, double o) {
+    if (d < 0) return o + (-d - 1) * cell_;
+    if (d > 0) return (d - 1) * cell_ + (cell_ - o);
+    return 0.0;
+  };
   for (int s = 0; s <= max_shell; ++s) {
     for (int dx = -s; dx <= s; ++dx) {
+      const double gx = gap(dx, ox), gx2 = gx * gx;
+      if (gx2 > r2max) continue;
       for (int dy = -s; dy <= s; ++dy) {
+        const double gy = gap(dy, oy), gxy2 = gx2 + gy * gy;
+        if (gxy2 > r2max) continue;
         const bool edge_xy = std::abs(dx) == s || std::abs(dy) == s;
         for (int dz = -s; dz <= s; dz += (edge_xy ? 1 : std::max(1, 2 * s))) {
+          const double gz = gap(dz, oz), g2 = gxy2 + gz * gz;
+          if (g2 > r2max) continue;
+          if (static_cast<int>(out.size()) == k && g2 >= out.back().dist2) continue;
           auto it = cells_.find(packKey(cx + dx, cy + dy, cz + dz));
           if (it != cells_.end()) consider(it->second);
         }
       }
     }
-    const double bound = s * cell_;
+    // Every cell outside the (2s+1)^3 block is at least this far from the query.
+    const double bound = std::min({ox, oy, oz, cell_ - ox, cell_ - oy, cell_ - oz}) + s * cell_;
     if (static_cast<int>(out.size()) == k && out.back().dist2 <= bound * bound) break;
     if (bound >= max_radius) break;
   }
@@ -134,19 +150,32 @@ std::vector<Vec3> voxelDownsample(const std::vector<Vec3>& points, double voxel)
     return out;
   }
   const double inv = 1.0 / voxel;
-  std::vector<int> count;
-  std::unordered_map<std::uint64_t, std::size_t> slot;
-  slot.reserve(points.size());
+  // Open addressing with linear probing in buffers kept per thread: a fresh std::unordered_map per
+  // scan (bucket array + one node per voxel) cost more than the rest of the scan's preprocessing.
+  thread_local std::vector<std::uint64_t> keys;
+  thread_local std::vector<std::uint32_t> slots;
+  thread_local std::vector<std::uint32_t> count;
+  std::size_t cap = 16;
+  while (cap < 2 * points.size()) cap <<= 1;
+  constexpr std::uint32_t kEmpty = std::numeric_limits<std::uint32_t>::max();
+  keys.resize(cap);
+  slots.assign(cap, kEmpty);
+  count.clear();
+  out.reserve(points.size() / 4 + 16);
+  const std::size_t mask = cap - 1;
   for (const Vec3& p : points) {
     if (!p.allFinite()) continue;
     const std::uint64_t key = VoxelMap::packKey(floorDiv(p.x(), inv), floorDiv(p.y(), inv), floorDiv(p.z(), inv));
-    auto [it, inserted] = slot.try_emplace(key, out.size());
-    if (inserted) {
+    std::size_t h = static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ULL) >> 20) & mask;
+    while (slots[h] != kEmpty && keys[h] != key) h = (h + 1) & mask;
+    if (slots[h] == kEmpty) {
+      keys[h] = key;
+      slots[h] = static_cast<std::uint32_t>(out.size());
       out.push_back(p);
       count.push_back(1);
     } else {
-      out[it->second] += p;
-      ++count[it->second];
+      out[slots[h]] += p;
+      ++count[slots[h]];
     }
   }
   for (std::size_t i = 0; i < out.size(); ++i) out[i] /= count[i];

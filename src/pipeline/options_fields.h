@@ -148,6 +148,7 @@ void visitFields(fusion::FusionOptions& o, V& v) {
   v("ideal_distance_m", o.ideal_distance_m, "[m] d0");
   v("distance_sigma_m", o.distance_sigma_m, "[m] sigma");
   v("top_views", o.top_views, "views kept per point");
+  v("incidence_weight_power", o.incidence_weight_power, "weight x cos(incidence)^p, 0 = paper");
   v("label_threshold", o.label_threshold, "crack_label = crack_prob >= this");
   v("normal_neighbours", o.normal_neighbours, "k for PCA normals");
 }
