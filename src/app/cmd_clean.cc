@@ -141,6 +141,7 @@ void addCleanCommand(CLI::App& app) {
   cmd->add_option("--sor-k", a.options.sor_k, "SOR neighbours (paper K = 60; 0 = off)")->capture_default_str();
   cmd->add_option("--sor-std", a.options.sor_std_ratio, "SOR N (paper N = 1)")->capture_default_str();
   cmd->add_option("--mls-radius", a.options.mls_radius, "[m] MLS search radius")->capture_default_str();
+  cmd->add_option("--threads", a.options.threads, "MLS threads (0 = all cores)")->capture_default_str();
   cmd->add_option("--mls-order", a.options.mls_order, "MLS polynomial order")->capture_default_str();
   cmd->add_flag("!--no-mls", a.options.mls, "skip MLS smoothing");
   cmd->add_option("--voxel", a.options.voxel_size, "[m] voxel thinning (0 = off)")->capture_default_str();

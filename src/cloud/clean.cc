@@ -8,10 +8,11 @@
 #include <pcl/search/kdtree.h>
 #include <pcl/surface/mls.h>
 
-#include <chrono>
 #include <algorithm>
+#include <chrono>
 #include <map>
 #include <stdexcept>
+#include <thread>
 #include <unordered_map>
 
 namespace crackscan::cloud {
@@ -37,6 +38,7 @@ void CleanOptions::check() const {
   if (mls && (mls_order < 0 || mls_order > 4)) throw std::invalid_argument("CleanOptions.mls_order must be in 0..4");
   if (voxel_size < 0) throw std::invalid_argument("CleanOptions.voxel_size must be >= 0");
   if (normal_k < 3) throw std::invalid_argument("CleanOptions.normal_k must be >= 3");
+  if (threads < 0) throw std::invalid_argument("CleanOptions.threads must be >= 0 (0 = all cores)");
 }
 
 io::PointCloud selectPoints(const io::PointCloud& c, const std::vector<int>& idx) {
@@ -109,6 +111,8 @@ CleanResult cleanCloud(const io::PointCloud& input, const CleanOptions& o) {
     mls.setComputeNormals(true);
     mls.setProjectionMethod(pcl::MLSResult::ORTHOGONAL);
     mls.setUpsamplingMethod(pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointNormal>::NONE);
+    mls.setNumberOfThreads(o.threads > 0 ? static_cast<unsigned>(o.threads)
+                                         : std::max(1u, std::thread::hardware_concurrency()));
     pcl::PointCloud<pcl::PointNormal> smoothed;
     mls.process(smoothed);
     const auto corr = mls.getCorrespondingIndices();

@@ -29,6 +29,7 @@ struct CleanOptions {
   int mls_order = 2;                     ///< polynomial order (reference code: 2)
   double voxel_size = 0.0;               ///< [m] voxel thinning after smoothing, 0 = off
   int normal_k = 20;                     ///< neighbours for normals (when MLS is off)
+  int threads = 0;                       ///< MLS threads (OpenMP; 0 = all cores)
   void check() const;                    ///< throws std::invalid_argument naming the field
 };
 

@@ -154,7 +154,8 @@ void CleaningOptions::Check() const {
 }
 
 void SegmentationOptions::Check() const {
-  require(downscale >= 1, "downscale", "must be >= 1");
+  require(downscale == 0 || downscale >= 1, "downscale", "must be 0 (automatic) or >= 1");
+  require(auto_width_px >= 64, "auto_width_px", "must be >= 64 [px]");
   require(tile >= 64, "tile", "must be >= 64 [px]");
   require(overlap >= 0 && overlap < tile, "overlap", "must be in [0, tile) [px]");
   require(tile_batch >= 1, "tile_batch", "must be >= 1");

@@ -45,8 +45,12 @@ struct SegmentationOptions {
   /// Use the crack maps in this folder (<stamp s, 6 decimals>.png, e.g. the simulator's
   /// ground-truth masks/) instead of the model ("" = run the model).
   std::string masks_dir;
-  double downscale = 1.0;  ///< run the network at 1/downscale resolution (>= 1)
-  int tile = 1024;         ///< [px] tile side after downscale
+  /// Run the network at 1/downscale resolution (>= 1); 0 = automatic: images wider than
+  /// auto_width_px are scaled to about that width (4096 x 3000 -> 2; the demo's 819 x 600 -> 1).
+  /// The shipped model is trained for the rig at half resolution (docs/segmentation.md).
+  double downscale = 0.0;
+  int auto_width_px = 2048;  ///< [px] target width of the automatic downscale
+  int tile = 2048;         ///< [px] tile side after downscale (2048: a half-resolution frame in one pass)
   int overlap = 128;       ///< [px] minimum tile overlap
   int tile_batch = 1;      ///< tiles per forward pass
   double threshold = -1;   ///< crack probability threshold (< 0: the model's own)
@@ -59,7 +63,7 @@ struct RefinementOptions {
   std::string method = "classic";  ///< none | classic (no weights needed) | sam (needs a checkpoint)
   std::string sam_checkpoint;      ///< official SAM / MobileSAM checkpoint (method sam)
   std::string sam_model = "vit_b"; ///< vit_b | vit_l | vit_h | vit_t
-  std::string merge = "union";     ///< union | replace (refine::MergeRule)
+  std::string merge = "replace";   ///< union | replace (refine::MergeRule; replace was chosen on validation data)
   refine::RefineOptions refine;    ///< prompts, QA (merge is set from `merge`)
   refine::ClassicOptions classic;  ///< the weight-free refiner
   void Check() const;

@@ -84,7 +84,8 @@ template <class V>
 void visitFields(SegmentationOptions& o, V& v) {
   v("model", o.model, "model .pt (\"\" = models/crackseg-default.pt)");
   v("masks_dir", o.masks_dir, "use these crack maps (<stamp>.png) instead of the model (\"\" = model)");
-  v("downscale", o.downscale, "run the network at 1/downscale resolution");
+  v("downscale", o.downscale, "run the network at 1/downscale resolution (0 = automatic)");
+  v("auto_width_px", o.auto_width_px, "[px] automatic downscale: about this image width");
   v("tile", o.tile, "[px] tile side");
   v("overlap", o.overlap, "[px] tile overlap");
   v("tile_batch", o.tile_batch, "tiles per forward pass");

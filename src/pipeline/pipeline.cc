@@ -548,14 +548,16 @@ class Runner {
     auto m = seg::loadModel(model_path);
     const float thr = so.threshold >= 0 ? static_cast<float>(so.threshold) : m.threshold;
     seg::PredictOptions po;
-    po.downscale = so.downscale;
     po.tile = so.tile;
     po.overlap = so.overlap;
     po.tile_batch = so.tile_batch;
     std::uint64_t crack_px = 0;
+    double used_downscale = so.downscale;
     for (std::size_t i = 0; i < kfs.size(); ++i) {
       const std::string img_path = path(out_, std::string(StageFiles::kKeyframeImages) + "/" + kfs[i].name + ".png");
       cv::Mat img = readImageOrThrow(img_path, cv::IMREAD_COLOR);
+      po.downscale = so.downscale > 0 ? so.downscale : std::max(1.0, static_cast<double>(img.cols) / so.auto_width_px);
+      used_downscale = po.downscale;
       const cv::Mat prob = seg::predictProbability(m.net, m.norm, img, po);
       cv::Mat p8;
       prob.convertTo(p8, CV_8U, 255.0);
@@ -566,10 +568,10 @@ class Runner {
       bar.update(i + 1, kfs.size());
     }
     r.outputs = {StageFiles::kBaseMasks, StageFiles::kBaseProb};
-    r.summary = {{"model", model_path}, {"threshold", thr}, {"downscale", so.downscale}, {"masks", kfs.size()},
+    r.summary = {{"model", model_path}, {"threshold", thr}, {"downscale", used_downscale}, {"masks", kfs.size()},
                  {"crack_pixels", crack_px},
                  {"detail", fmt::format("{} on {} keyframes (downscale {}), {} crack pixels", fs::path(model_path).filename().string(),
-                                        kfs.size(), so.downscale, crack_px)}};
+                                        kfs.size(), used_downscale, crack_px)}};
 #else
     throw std::runtime_error(
         "segmentation: this build has no LibTorch (CRACKSCAN_WITH_TORCH=OFF); set segmentation.masks_dir to a "
