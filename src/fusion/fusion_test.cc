@@ -251,6 +251,37 @@ TEST(Fusion, BackFaceCullingRejectsSurfacesSeenFromBehind) {
   EXPECT_EQ(fuseViews(cloud, {v}, o).observed_points, pts.size());
 }
 
+// Two views of a plane at the same distance, one facing it with a crack map of ones, one at 60 deg
+// with zeros: the paper's weights tie at the centre point; cos(incidence)^2 weights 1 : 0.25.
+TEST(Fusion, IncidenceWeightPrefersFacingViews) {
+  const CameraModel cam = testing::smallCamera();
+  std::vector<Eigen::Vector3f> pts;
+  for (int i = -5; i <= 5; ++i)
+    for (int j = -5; j <= 5; ++j) pts.emplace_back(0.002f * i, 0.002f * j, 0.0f);
+  io::PointCloud cloud = testing::toCloud(pts);
+  cloud.setField("nx", std::vector<double>(pts.size(), 0.0));
+  cloud.setField("ny", std::vector<double>(pts.size(), 0.0));
+  cloud.setField("nz", std::vector<double>(pts.size(), 1.0));
+  const std::size_t centre = pts.size() / 2;
+  ASSERT_FLOAT_EQ(pts[centre].norm(), 0.0f);
+  ViewInput facing;
+  facing.camera = cam;
+  facing.image = cv::Mat(cam.height, cam.width, CV_8UC3, cv::Scalar(90, 90, 90));
+  facing.crack = cv::Mat(cam.height, cam.width, CV_8UC1, cv::Scalar(255));
+  facing.T_world_camera = testing::lookAt({0, 0, 0.5}, {0, 0, 0});
+  ViewInput oblique = facing;
+  oblique.crack = cv::Mat(cam.height, cam.width, CV_8UC1, cv::Scalar(0));
+  const double a = 60.0 * M_PI / 180.0;
+  oblique.T_world_camera = testing::lookAt({0.5 * std::sin(a), 0, 0.5 * std::cos(a)}, {0, 0, 0});
+  FusionOptions o;
+  o.normals_outward = true;
+  EXPECT_NEAR(fuseViews(cloud, {facing, oblique}, o).crack_prob[centre], 0.5, 1e-3);
+  o.incidence_weight_power = 2.0;
+  EXPECT_NEAR(fuseViews(cloud, {facing, oblique}, o).crack_prob[centre], 0.8, 1e-3);
+  o.incidence_weight_power = -1.0;
+  EXPECT_THROW(o.check(), std::invalid_argument);
+}
+
 TEST(Fusion, NormalsOrientedTowardsTheirSensorOrigin) {
   // Box faces scanned from outside: each point's origin lies outside along its true normal.
   TestScene scene;
