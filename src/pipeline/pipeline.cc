@@ -563,8 +563,11 @@ class Runner {
       prob.convertTo(p8, CV_8U, 255.0);
       const cv::Mat mask = prob > thr;
       crack_px += cv::countNonZero(mask);
-      cv::imwrite(path(out_, std::string(StageFiles::kBaseProb) + "/" + kfs[i].name + ".png"), p8);
-      cv::imwrite(path(out_, std::string(StageFiles::kBaseMasks) + "/" + kfs[i].name + ".png"), mask);
+      // Fast PNG (level 1): full-resolution maps at the default level took about a second each.
+      cv::imwrite(path(out_, std::string(StageFiles::kBaseProb) + "/" + kfs[i].name + ".png"), p8,
+                  {cv::IMWRITE_PNG_COMPRESSION, 1});
+      cv::imwrite(path(out_, std::string(StageFiles::kBaseMasks) + "/" + kfs[i].name + ".png"), mask,
+                  {cv::IMWRITE_PNG_COMPRESSION, 1});
       bar.update(i + 1, kfs.size());
     }
     r.outputs = {StageFiles::kBaseMasks, StageFiles::kBaseProb};
@@ -648,7 +651,7 @@ class Runner {
       skipped += rr.skipped();
       base_px += cv::countNonZero(rr.base_mask);
       final_px += cv::countNonZero(rr.mask);
-      cv::imwrite(maskPath(StageFiles::kMasks, k.name), rr.mask);
+      cv::imwrite(maskPath(StageFiles::kMasks, k.name), rr.mask, {cv::IMWRITE_PNG_COMPRESSION, 1});
       writeFileAtomically((fs::path(log_dir) / (k.name + ".json")).string(), refine::refineLog(rr).dump(1) + "\n");
       logs.push_back({{"image", k.name}, {"crops", rr.crops.size()}, {"accepted", rr.accepted()},
                       {"rejected", rr.rejected()}, {"skipped", rr.skipped()}});
