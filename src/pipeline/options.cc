@@ -185,6 +185,7 @@ void ReportOptions::Check() const {
   require(crops_per_crack >= 0, "crops_per_crack", "must be >= 0");
   require(crop_px >= 32, "crop_px", "must be >= 32 [px]");
   require(gt_match_radius_mm > 0, "gt_match_radius_mm", "must be > 0 [mm]");
+  require(gt_align == "se3" || gt_align == "first", "gt_align", "must be se3 or first, got '" + gt_align + "'");
   require(gt_width_threshold_mm >= 0, "gt_width_threshold_mm", "must be >= 0 [mm]");
 }
 

@@ -84,6 +84,7 @@ struct ReportOptions {
   int crops_per_crack = 3;          ///< image crops shown per crack
   int crop_px = 220;                ///< [px] side of a crop in the page
   double gt_match_radius_mm = 5.0;  ///< [mm] a measured station matches the nearest reference within this
+  std::string gt_align = "se3";     ///< run frame -> ground truth: se3 (trajectory fit) | first (first pose)
   double gt_width_threshold_mm = 0.0;  ///< [mm] table 6 lists reference stations at least this wide
   void Check() const;
 };

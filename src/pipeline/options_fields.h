@@ -211,6 +211,7 @@ void visitFields(ReportOptions& o, V& v) {
   v("crops_per_crack", o.crops_per_crack, "image crops shown per crack");
   v("crop_px", o.crop_px, "[px] side of a crop");
   v("gt_match_radius_mm", o.gt_match_radius_mm, "[mm] --gt: station match radius");
+  v("gt_align", o.gt_align, "--gt: run frame to ground truth by se3 (trajectory fit) or first (first pose)");
   v("gt_width_threshold_mm", o.gt_width_threshold_mm, "[mm] --gt: table 6 lists references at least this wide");
 }
 

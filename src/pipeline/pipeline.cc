@@ -827,8 +827,11 @@ void Runner::report(StageRecord& r) {
   };
   std::optional<measure::EvaluationResult> ev;
   // The run's world is the odometry's (the first IMU frame); the simulator's is its own. Relate
-  // them at the first pose, without fitting: T_gt_est = T_gt(t0) * T_est(t0)^-1.
-  Pose T_gt_est = Pose::Identity();
+  // them by the SE(3) fit of the trajectory (report.gt_align = se3, the aligned ATE's frame), or
+  // at the first pose without fitting (first): T_gt_est = T_gt(t0) * T_est(t0)^-1. At the first
+  // pose a 0.3 deg error of the initial gravity tilts the far end of a 1.6 m slab by ~8 mm, more
+  // than the station match radius.
+  Pose T_gt_est = Pose::Identity(), T_gt_est_first = Pose::Identity();
   std::string frame_note = "run and ground truth share the world frame (no gt_body.tum)";
   if (!in_.gt_dir.empty()) {
     const std::string gt_body = path(in_.gt_dir, "gt_body.tum");
@@ -836,9 +839,13 @@ void Runner::report(StageRecord& r) {
       const Trajectory est = trajectory(), gt = io::readTum(gt_body);
       if (!est.empty())
         if (const auto Tg = gt.tryAt(est.startTime())) {
-          T_gt_est = *Tg * est.poses().front().T.inverse();
+          T_gt_est = T_gt_est_first = *Tg * est.poses().front().T.inverse();
           frame_note = "run frame related to the ground truth's at the first trajectory pose (no fit)";
         }
+      if (!est.empty() && o_.report.gt_align == "se3") {
+        T_gt_est = lio::evaluateTrajectory(est, gt).T_gt_est;
+        frame_note = "run frame related to the ground truth's by the SE(3) fit of the trajectory (as the aligned ATE)";
+      }
     }
     measure::CrackInventory inv_gt = inv;
     for (auto& c : inv_gt.cracks) {
@@ -954,10 +961,10 @@ void Runner::report(StageRecord& r) {
     const std::string gt_body = path(in_.gt_dir, "gt_body.tum");
     if (fs::exists(gt_body)) {
       try {
-        // "raw" = the estimate put into the ground truth's frame at the first pose (as the stations).
+        // "raw" = the estimate put into the ground truth's frame at the first pose.
         Trajectory est_gt;
         for (const auto& p : io::readTum(path(out_, StageFiles::kTrajectoryLidar)).poses())
-          est_gt.push_back({p.t, T_gt_est * p.T});
+          est_gt.push_back({p.t, T_gt_est_first * p.T});
         const auto te = lio::evaluateTrajectory(est_gt, io::readTum(gt_body));
         g.odometry = {{"ATE RMSE (frames related at the first pose)", fmt::format("{:.2f} mm", 1e3 * te.ate_raw.rmse_m)},
                       {"ATE RMSE (SE(3)-aligned)", fmt::format("{:.2f} mm", 1e3 * te.ate_aligned.rmse_m)},
