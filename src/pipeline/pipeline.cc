@@ -690,10 +690,12 @@ class Runner {
     const auto& fr = run.result;
     r.outputs = {StageFiles::kFusedCloud, StageFiles::kFusionImages, "cloud.ply"};
     r.summary = {{"points", fr.points}, {"observed", fr.observed_points}, {"crack_points", fr.crack_points},
-                 {"views", run.fused},
-                 {"detail", fmt::format("{} views onto {} points: {:.1f} % observed, {} crack points", run.fused,
+                 {"views", run.fused}, {"back_face_culling", fr.back_face_culling},
+                 {"back_facing_rejected", fr.back_facing}, {"normals_towards_sensor", run.normals_towards_sensor},
+                 {"detail", fmt::format("{} views onto {} points: {:.1f} % observed, {} crack points{}", run.fused,
                                         fr.points, fr.points ? 100.0 * fr.observed_points / fr.points : 0.0,
-                                        fr.crack_points)}};
+                                        fr.crack_points,
+                                        fr.back_face_culling ? ", back-face culling" : ", no back-face culling")}};
     (void)dir;
   }
 
