@@ -210,17 +210,23 @@ TEST(Fusion, DegenerateInputs) {
   }
 }
 
+// A (2 h + 1)^2 grid on z = 0 at `step` [m] with normals (0, 0, nz); the points also in *pts.
+io::PointCloud squarePatch(int h, float step, double nz, std::vector<Eigen::Vector3f>* pts) {
+  for (int i = -h; i <= h; ++i)
+    for (int j = -h; j <= h; ++j) pts->emplace_back(step * i, step * j, 0.0f);
+  io::PointCloud cloud = testing::toCloud(*pts);
+  cloud.setField("nx", std::vector<double>(pts->size(), 0.0));
+  cloud.setField("ny", std::vector<double>(pts->size(), 0.0));
+  cloud.setField("nz", std::vector<double>(pts->size(), nz));
+  return cloud;
+}
+
 // A lone patch whose outward normal points down (the bottom face of a slab), seen from above: the
 // depth test passes it (nothing is in front), only back-face culling can reject it.
 TEST(Fusion, BackFaceCullingRejectsSurfacesSeenFromBehind) {
   const CameraModel cam = testing::smallCamera();
   std::vector<Eigen::Vector3f> pts;
-  for (int i = -20; i <= 20; ++i)
-    for (int j = -20; j <= 20; ++j) pts.emplace_back(0.005f * i, 0.005f * j, 0.0f);
-  io::PointCloud cloud = testing::toCloud(pts);
-  cloud.setField("nx", std::vector<double>(pts.size(), 0.0));
-  cloud.setField("ny", std::vector<double>(pts.size(), 0.0));
-  cloud.setField("nz", std::vector<double>(pts.size(), -1.0));
+  const io::PointCloud cloud = squarePatch(20, 0.005f, -1.0, &pts);
   ViewInput v;
   v.camera = cam;
   v.image = cv::Mat(cam.height, cam.width, CV_8UC3, cv::Scalar(90, 90, 90));
@@ -256,12 +262,7 @@ TEST(Fusion, BackFaceCullingRejectsSurfacesSeenFromBehind) {
 TEST(Fusion, IncidenceWeightPrefersFacingViews) {
   const CameraModel cam = testing::smallCamera();
   std::vector<Eigen::Vector3f> pts;
-  for (int i = -5; i <= 5; ++i)
-    for (int j = -5; j <= 5; ++j) pts.emplace_back(0.002f * i, 0.002f * j, 0.0f);
-  io::PointCloud cloud = testing::toCloud(pts);
-  cloud.setField("nx", std::vector<double>(pts.size(), 0.0));
-  cloud.setField("ny", std::vector<double>(pts.size(), 0.0));
-  cloud.setField("nz", std::vector<double>(pts.size(), 1.0));
+  const io::PointCloud cloud = squarePatch(5, 0.002f, 1.0, &pts);
   const std::size_t centre = pts.size() / 2;
   ASSERT_FLOAT_EQ(pts[centre].norm(), 0.0f);
   ViewInput facing;
