@@ -1,12 +1,17 @@
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
 #include <exception>
 #include <iostream>
+#include <memory>
 
 #include "app/commands.h"
 
 int main(int argc, char** argv) {
+  // Logs and progress go to stderr, so that `--json` output on stdout can be piped as it is.
+  spdlog::set_default_logger(
+      std::make_shared<spdlog::logger>("", std::make_shared<spdlog::sinks::stderr_color_sink_mt>()));
   CLI::App app{"crackscan: concrete-crack inspection from handheld camera + LiDAR + IMU recordings"};
   app.require_subcommand(1);
   std::string log_level = "info";
