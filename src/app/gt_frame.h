@@ -21,11 +21,9 @@ inline Pose gtFromEstFrame(const std::string& est_tum, const std::string& gt_dir
   const std::string gt_path = (std::filesystem::path(gt_dir) / "gt_body.tum").string();
   const Trajectory truth = io::readTum(gt_path);
   if (est.empty()) throw std::runtime_error(est_tum + ": empty trajectory");
-  if (align == "se3") return lio::evaluateTrajectory(est, truth).T_gt_est;
-  const auto& first = est.poses().front();
-  const auto T = truth.tryAt(first.t);
-  if (!T) throw std::runtime_error(est_tum + ": first pose lies outside " + gt_path);
-  return *T * first.T.inverse();
+  if (align == "first" && !truth.contains(est.startTime()))
+    throw std::runtime_error(est_tum + ": first pose lies outside " + gt_path);
+  return lio::relateFrames(est, truth, align);
 }
 
 }  // namespace crackscan::app

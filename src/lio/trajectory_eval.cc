@@ -124,4 +124,13 @@ TrajectoryEvalResult evaluateTrajectory(const Trajectory& est, const Trajectory&
   return r;
 }
 
+Pose relateFrames(const Trajectory& est, const Trajectory& gt, const std::string& align) {
+  if (align == "se3") return evaluateTrajectory(est, gt).T_gt_est;
+  if (align != "first") throw std::invalid_argument("align must be first or se3, got '" + align + "'");
+  if (est.empty()) throw std::invalid_argument("relateFrames: the estimate is empty");
+  const auto T = gt.tryAt(est.startTime());
+  if (!T) throw std::invalid_argument("relateFrames: the estimate's first pose lies outside the ground truth");
+  return *T * est.poses().front().T.inverse();
+}
+
 }  // namespace crackscan::lio

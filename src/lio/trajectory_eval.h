@@ -1,6 +1,7 @@
 #pragma once
 // Trajectory evaluation: absolute trajectory error (with and without SE(3) Umeyama alignment)
 // and relative pose error per metre travelled.
+#include <string>
 #include <vector>
 
 #include "core/pose.h"
@@ -44,5 +45,11 @@ Pose umeyamaSE3(const std::vector<Vec3>& src, const std::vector<Vec3>& dst);
 /// Throws std::invalid_argument when fewer than 2 poses can be associated.
 TrajectoryEvalResult evaluateTrajectory(const Trajectory& est, const Trajectory& gt,
                                         const TrajectoryEvalOptions& options = {});
+
+/// T_gt_est relating an estimate's world (an odometry's first IMU frame) to the ground truth's:
+/// align "first": T_gt(t0) T_est(t0)^-1 at the estimate's first pose (no fit); "se3": the Umeyama
+/// fit of evaluateTrajectory (the aligned ATE's frame). Throws std::invalid_argument for another
+/// mode, an empty estimate or a first pose outside `gt` ("first"), and as evaluateTrajectory ("se3").
+Pose relateFrames(const Trajectory& est, const Trajectory& gt, const std::string& align);
 
 }  // namespace crackscan::lio

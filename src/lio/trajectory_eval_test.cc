@@ -48,6 +48,18 @@ TEST(TrajectoryEval, RigidlyMovedCopyHasZeroAlignedAte) {
   EXPECT_LT(r.rpe.rot_deg_per_m, 1e-6);
 }
 
+TEST(TrajectoryEval, RelateFramesAtTheFirstPoseOrByTheFit) {
+  const Trajectory gt = circle(2.0, 200, 0.05);
+  const Pose T = makePose(Mat3(Eigen::AngleAxisd(0.3, Vec3(0.1, 0.2, 1).normalized())), Vec3(1, -2, 0.3));
+  const Trajectory est = transformed(gt, T.inverse());  // est world = T^-1 gt world
+  EXPECT_TRUE(relateFrames(est, gt, "first").isApprox(T, 1e-9));
+  EXPECT_TRUE(relateFrames(est, gt, "se3").isApprox(T, 1e-6));
+  EXPECT_THROW(relateFrames(est, gt, "sim3"), std::invalid_argument);
+  EXPECT_THROW(relateFrames(Trajectory(), gt, "first"), std::invalid_argument);
+  std::vector<StampedPose> late{{gt.endTime() + fromSeconds(1.0), Pose::Identity()}};
+  EXPECT_THROW(relateFrames(Trajectory(late), gt, "first"), std::invalid_argument);
+}
+
 TEST(TrajectoryEval, KnownOffsetAndScaleDrift) {
   const Trajectory gt = circle(2.0, 400, 0.05);
   // Constant 1 cm offset: raw ATE = 1 cm, aligned 0.

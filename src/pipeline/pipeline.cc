@@ -839,13 +839,12 @@ void Runner::report(StageRecord& r) {
     const std::string gt_body = path(in_.gt_dir, "gt_body.tum");
     if (fs::exists(gt_body)) {
       const Trajectory est = trajectory(), gt = io::readTum(gt_body);
-      if (!est.empty())
-        if (const auto Tg = gt.tryAt(est.startTime())) {
-          T_gt_est = T_gt_est_first = *Tg * est.poses().front().T.inverse();
-          frame_note = "run frame related to the ground truth's at the first trajectory pose (no fit)";
-        }
+      if (!est.empty() && gt.contains(est.startTime())) {
+        T_gt_est = T_gt_est_first = lio::relateFrames(est, gt, "first");
+        frame_note = "run frame related to the ground truth's at the first trajectory pose (no fit)";
+      }
       if (!est.empty() && o_.report.gt_align == "se3") {
-        T_gt_est = lio::evaluateTrajectory(est, gt).T_gt_est;
+        T_gt_est = lio::relateFrames(est, gt, "se3");
         frame_note = "run frame related to the ground truth's by the SE(3) fit of the trajectory (as the aligned ATE)";
       }
     }
