@@ -259,7 +259,7 @@ void addSegmentCommand(CLI::App& app) {
   pr->add_option("--model", p_model, "model .pt (default: models/crackseg-default.pt)");
   pr->add_option("--in", p_in, "image or folder")->required();
   pr->add_option("--out", p_out, "output folder")->required();
-  pr->add_option("--downscale", p_opt.downscale, "run the network at 1/F resolution")->capture_default_str();
+  pr->add_option("--downscale", p_opt.downscale, "run the network at 1/F resolution (F < 1 enlarges: 0.5 = twice the size, for thin cracks)")->capture_default_str();
   pr->add_option("--tile", p_opt.tile, "tile side [px]")->capture_default_str();
   pr->add_option("--overlap", p_opt.overlap, "tile overlap [px]")->capture_default_str();
   pr->add_option("--tile-batch", p_opt.tile_batch, "tiles per forward pass")->capture_default_str();
@@ -306,7 +306,7 @@ void addSegmentCommand(CLI::App& app) {
   ev->add_option("--model", e_model, "model .pt (default: models/crackseg-default.pt)");
   ev->add_option("--data", e_data, "labelled roots (images/ + masks/), repeatable; one row each + total")
       ->required();
-  ev->add_option("--downscale", e_opt.downscale, "run the network at 1/F resolution")->capture_default_str();
+  ev->add_option("--downscale", e_opt.downscale, "run the network at 1/F resolution (F < 1 enlarges: 0.5 = twice the size, for thin cracks)")->capture_default_str();
   ev->add_option("--tile", e_opt.tile, "tile side [px]")->capture_default_str();
   ev->add_option("--overlap", e_opt.overlap, "tile overlap [px]")->capture_default_str();
   ev->add_option("--threshold", e_threshold, "mask threshold (default: the model's)");

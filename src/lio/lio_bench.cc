@@ -28,6 +28,8 @@ int main(int argc, char** argv) {
   if (const char* e = std::getenv("LIO_THRESH")) o.plane_threshold_m = std::atof(e);
   if (const char* e = std::getenv("LIO_SIGMA")) o.point_sigma_m = std::atof(e);
   if (const char* e = std::getenv("LIO_ITERS")) o.max_iterations = std::atoi(e);
+  if (const char* e = std::getenv("LIO_CELL")) o.map_cell_m = std::atof(e);
+  if (const char* e = std::getenv("LIO_RESEARCH")) o.research_trans_m = std::atof(e);
   synthetic::RigSpec rig;
   rig.T_imu_lidar = synthetic::referenceTimuLidar();
   if (argc > 4) rig.azimuth_steps = std::atoi(argv[4]);
@@ -82,6 +84,14 @@ int main(int argc, char** argv) {
     std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
     return v[v.size() / 2];
   };
+  auto med = [&](double ScanStats::*f) {
+    std::vector<double> v;
+    for (const auto& s : res.scans) v.push_back(s.*f);
+    return median(v);
+  };
+  std::printf("median per step [ms]: prep %.2f, downsample %.2f, update %.2f, insert %.2f, dense %.2f\n",
+              med(&ScanStats::prep_ms), med(&ScanStats::downsample_ms), med(&ScanStats::update_ms),
+              med(&ScanStats::insert_ms), med(&ScanStats::dense_ms));
   const auto ev = evaluateTrajectory(res.lidar_trajectory, gt0);
   std::printf("sim %.1f s; scans %zu; wall mean %.1f ms/scan, max %.1f ms; CPU (all threads) mean %.1f ms/scan"
               " (real time: %.0f ms)\n", sim_s, res.scans.size(), sum_ms / res.scans.size(), max_ms,

@@ -240,6 +240,8 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   }
 
   // --- downsample for the update
+  st.prep_ms = elapsedMs(wall0);
+  auto lap = std::chrono::steady_clock::now();
   std::vector<Vec3> upd = voxelDownsample(pts, o_.scan_voxel_m);
   if (o_.max_update_points > 0 && upd.size() > static_cast<std::size_t>(o_.max_update_points)) {
     std::vector<Vec3> sub;
@@ -248,6 +250,8 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
     upd.swap(sub);
   }
   st.update_points = upd.size();
+  st.downsample_ms = elapsedMs(lap);
+  lap = std::chrono::steady_clock::now();
 
   const Pose T_prior = x_.T_world_imu();
   if (map_.empty()) {
@@ -261,6 +265,8 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   }
 
   // --- map insertion with the posterior
+  st.update_ms = elapsedMs(lap);
+  lap = std::chrono::steady_clock::now();
   const Mat3 R_wl = x_.R * x_.R_il;
   const Vec3 t_wl = x_.R * x_.t_il + x_.p;
   std::vector<Vec3> upd_world(upd.size());
@@ -273,6 +279,8 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
     have_window_ = true;
   }
   st.map_points = map_.size();
+  st.insert_ms = elapsedMs(lap);
+  lap = std::chrono::steady_clock::now();
 
   if (o_.keep_dense_points) {
     const std::size_t stride = static_cast<std::size_t>(o_.dense_stride);
@@ -295,6 +303,7 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   }
   out.has_pose = true;
   out.T_world_imu = {st.end_time, T_post};
+  st.dense_ms = elapsedMs(lap);
   have_prev_scan_ = true;
   st.time_ms = elapsedMs(wall0);
   st.cpu_ms = cpuMs() - cpu0;

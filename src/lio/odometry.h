@@ -47,6 +47,9 @@ struct ScanStats {
   double residual_rms_m = 0;      ///< [m] of the matched residuals after the update
   double time_ms = 0;             ///< [ms] processing wall time
   double cpu_ms = 0;              ///< [ms] process CPU time (all threads) while processing
+  /// [ms] wall time per step: range filter + propagation + deskew, downsampling, update (kNN, plane
+  /// fits, iterations), map insertion, dense output.
+  double prep_ms = 0, downsample_ms = 0, update_ms = 0, insert_ms = 0, dense_ms = 0;
   std::array<double, 6> info_eigenvalues{};  ///< of the normalised J^T J (rot/mean range, trans), ascending
   std::array<double, 3> normal_eigenvalues{};///< of mean(n n^T): translation observability, ascending
   bool degenerate = false;        ///< smallest normalised eigenvalue < degeneracy_min_eig

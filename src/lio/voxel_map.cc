@@ -36,6 +36,49 @@ VoxelMap::VoxelMap(double voxel, double cell, int max_average)
   inv_cell_ = 1.0 / cell_;
 }
 
+std::size_t VoxelMap::hashOf(std::uint64_t key) const {
+  // splitmix-style mixing: the packed coordinates are highly regular
+  key ^= key >> 31;
+  key *= 0x7fb5d329728ea185ULL;
+  key ^= key >> 27;
+  return static_cast<std::size_t>(key) & (table_.size() - 1);
+}
+
+const VoxelMap::Slot* VoxelMap::findSlot(std::uint64_t key) const {
+  if (table_.empty()) return nullptr;
+  const std::size_t mask = table_.size() - 1;
+  for (std::size_t h = hashOf(key);; h = (h + 1) & mask) {
+    const Slot& s = table_[h];
+    if (s.index == kEmptySlot) return nullptr;
+    if (s.key == key) return &s;
+  }
+}
+
+void VoxelMap::rehash(std::size_t capacity) {
+  std::size_t cap = 64;
+  while (cap < capacity) cap <<= 1;
+  table_.assign(cap, Slot{});
+  const std::size_t mask = cap - 1;
+  for (std::size_t i = 0; i < cells_.size(); ++i) {
+    std::size_t h = hashOf(cell_keys_[i]);
+    while (table_[h].index != kEmptySlot) h = (h + 1) & mask;
+    table_[h] = {cell_keys_[i], cells_[i].pts.data(), static_cast<std::uint32_t>(cells_[i].pts.size()),
+                 static_cast<std::uint32_t>(i)};
+  }
+}
+
+std::size_t VoxelMap::slotFor(std::uint64_t key) {
+  if (2 * (cells_.size() + 1) > table_.size()) rehash(4 * (cells_.size() + 1));
+  const std::size_t mask = table_.size() - 1;
+  std::size_t h = hashOf(key);
+  for (; table_[h].index != kEmptySlot; h = (h + 1) & mask)
+    if (table_[h].key == key) return h;
+  table_[h] = {key, nullptr, 0, static_cast<std::uint32_t>(cells_.size())};
+  cells_.emplace_back();
+  cell_keys_.push_back(key);
+  return h;
+}
+
 std::size_t VoxelMap::insert(const std::vector<Vec3>& points) {
   std::size_t added = 0;
   for (const Vec3& p : points) {
@@ -44,12 +87,15 @@ std::size_t VoxelMap::insert(const std::vector<Vec3>& points) {
               vz = floorDiv(p.z(), inv_voxel_);
     const std::uint64_t vkey = packKey(vx, vy, vz);
     const std::uint64_t ckey = packKey(floorDivInt(vx, ratio_), floorDivInt(vy, ratio_), floorDivInt(vz, ratio_));
-    Cell& c = cells_[ckey];
+    Slot& slot = table_[slotFor(ckey)];
+    Cell& c = cells_[slot.index];
     auto it = std::find(c.voxel_keys.begin(), c.voxel_keys.end(), vkey);
     if (it == c.voxel_keys.end()) {
       c.pts.push_back(p.cast<float>());
       c.voxel_keys.push_back(vkey);
       c.counts.push_back(1);
+      slot.pts = c.pts.data();
+      slot.n = static_cast<std::uint32_t>(c.pts.size());
       ++num_points_;
       ++added;
     } else {
@@ -74,17 +120,21 @@ void VoxelMap::knn(const Vec3& query, int k, double max_radius, std::vector<Neig
   // shell s every unseen point is >= s * cell away.
   const int max_shell = static_cast<int>(std::floor(max_radius * inv_cell_)) + 1;
   out.reserve(static_cast<std::size_t>(k) + 1);
-  auto consider = [&](const Cell& c) {
-    for (const auto& pf : c.pts) {
-      const Vec3 p = pf.cast<double>();
-      const double d2 = (p - query).squaredNorm();
-      if (d2 > r2max) continue;
-      if (static_cast<int>(out.size()) == k && d2 >= out.back().dist2) continue;
-      Neighbor n{p, d2};
+  // worst: squared distance a candidate must beat (the k-th so far, or max_radius^2).
+  double worst = r2max;
+  bool full = false;
+  auto consider = [&](const Slot& c) {
+    for (std::uint32_t j = 0; j < c.n; ++j) {
+      const Eigen::Vector3f& pf = c.pts[j];
+      const double ddx = pf.x() - query.x(), ddy = pf.y() - query.y(), ddz = pf.z() - query.z();
+      const double d2 = ddx * ddx + ddy * ddy + ddz * ddz;
+      if (full ? d2 >= worst : d2 > worst) continue;
       auto pos = std::upper_bound(out.begin(), out.end(), d2,
                                   [](double v, const Neighbor& a) { return v < a.dist2; });
-      out.insert(pos, n);
+      out.insert(pos, Neighbor{pf.cast<double>(), d2});
       if (static_cast<int>(out.size()) > k) out.pop_back();
+      full = static_cast<int>(out.size()) == k;
+      if (full) worst = out.back().dist2;
     }
   };
   // Offsets of the query inside its cell, for lower bounds on the distance to other cells: a cell
@@ -106,15 +156,14 @@ void VoxelMap::knn(const Vec3& query, int k, double max_radius, std::vector<Neig
         for (int dz = -s; dz <= s; dz += (edge_xy ? 1 : std::max(1, 2 * s))) {
           const double gz = gap(dz, oz), g2 = gxy2 + gz * gz;
           if (g2 > r2max) continue;
-          if (static_cast<int>(out.size()) == k && g2 >= out.back().dist2) continue;
-          auto it = cells_.find(packKey(cx + dx, cy + dy, cz + dz));
-          if (it != cells_.end()) consider(it->second);
+          if (full && g2 >= worst) continue;
+          if (const Slot* c = findSlot(packKey(cx + dx, cy + dy, cz + dz))) consider(*c);
         }
       }
     }
     // Every cell outside the (2s+1)^3 block is at least this far from the query.
     const double bound = std::min({ox, oy, oz, cell_ - ox, cell_ - oy, cell_ - oz}) + s * cell_;
-    if (static_cast<int>(out.size()) == k && out.back().dist2 <= bound * bound) break;
+    if (full && worst <= bound * bound) break;
     if (bound >= max_radius) break;
   }
 }
@@ -122,23 +171,30 @@ void VoxelMap::knn(const Vec3& query, int k, double max_radius, std::vector<Neig
 std::vector<Vec3> VoxelMap::points() const {
   std::vector<Vec3> all;
   all.reserve(num_points_);
-  for (const auto& kv : cells_)
-    for (const auto& p : kv.second.pts) all.push_back(p.cast<double>());
+  for (const Cell& c : cells_)
+    for (const auto& p : c.pts) all.push_back(p.cast<double>());
   return all;
 }
 
 std::size_t VoxelMap::removeFarther(const Vec3& center, double radius) {
-  std::size_t removed = 0;
-  for (auto it = cells_.begin(); it != cells_.end();) {
-    const Vec3 c = it->second.pts.empty() ? center : it->second.pts.front().cast<double>();
+  std::size_t removed = 0, kept = 0;
+  for (std::size_t i = 0; i < cells_.size(); ++i) {
+    const Vec3 c = cells_[i].pts.empty() ? center : cells_[i].pts.front().cast<double>();
     if ((c - center).norm() > radius) {
-      removed += it->second.pts.size();
-      num_points_ -= it->second.pts.size();
-      it = cells_.erase(it);
-    } else {
-      ++it;
+      removed += cells_[i].pts.size();
+      num_points_ -= cells_[i].pts.size();
+      continue;
     }
+    if (kept != i) {
+      cells_[kept] = std::move(cells_[i]);
+      cell_keys_[kept] = cell_keys_[i];
+    }
+    ++kept;
   }
+  if (kept == cells_.size()) return removed;
+  cells_.resize(kept);
+  cell_keys_.resize(kept);
+  rehash(4 * (kept + 1));
   return removed;
 }
 

@@ -9,7 +9,6 @@
 // selection snaps walls onto voxel-centre planes, which biased the registration in our tests.)
 #include <Eigen/Core>
 #include <cstdint>
-#include <unordered_map>
 #include <vector>
 
 #include "core/pose.h"
@@ -53,20 +52,27 @@ class VoxelMap {
     std::vector<std::uint64_t> voxel_keys;  // map voxel of each point
     std::vector<std::uint16_t> counts;      // points averaged into each
   };
-  struct KeyHash {
-    std::size_t operator()(std::uint64_t k) const {
-      // splitmix-style mixing: the packed coordinates are highly regular
-      k ^= k >> 31;
-      k *= 0x7fb5d329728ea185ULL;
-      k ^= k >> 27;
-      return static_cast<std::size_t>(k);
-    }
+  // Cells live in a vector; a power-of-two open-addressing table (linear probing) maps cell keys
+  // to them, and each slot also holds the cell's point pointer and count so a kNN lookup touches
+  // one cache line before the points. std::unordered_map's prime-modulo buckets and node chasing
+  // were most of the kNN time (about 1 us per query).
+  static constexpr std::uint32_t kEmptySlot = 0xFFFFFFFFu;
+  struct Slot {
+    std::uint64_t key = 0;
+    const Eigen::Vector3f* pts = nullptr;
+    std::uint32_t n = 0;
+    std::uint32_t index = kEmptySlot;  // into cells_
   };
-
+  const Slot* findSlot(std::uint64_t key) const;
+  std::size_t slotFor(std::uint64_t key);  // creates the cell if absent
+  void rehash(std::size_t capacity);
+  std::size_t hashOf(std::uint64_t key) const;
   double voxel_, cell_, inv_voxel_, inv_cell_;
   int max_average_;
   int ratio_ = 1;  // cell = ratio_ * voxel
-  std::unordered_map<std::uint64_t, Cell, KeyHash> cells_;
+  std::vector<Cell> cells_;
+  std::vector<std::uint64_t> cell_keys_;  // key of cells_[i]
+  std::vector<Slot> table_;
   std::size_t num_points_ = 0;
 };
 

@@ -11,7 +11,8 @@ void PredictOptions::check() const {
   if (tile < 64) throw std::invalid_argument("PredictOptions.tile must be >= 64");
   if (overlap < 0 || overlap >= tile / 2)
     throw std::invalid_argument("PredictOptions.overlap must be in [0, tile/2)");
-  if (!(downscale >= 1.0)) throw std::invalid_argument("PredictOptions.downscale must be >= 1");
+  if (!(downscale > 0.0) || !std::isfinite(downscale))
+    throw std::invalid_argument("PredictOptions.downscale must be > 0 (below 1 upsamples)");
   if (tile_batch < 1) throw std::invalid_argument("PredictOptions.tile_batch must be >= 1");
 }
 
@@ -76,11 +77,12 @@ cv::Mat predictProbability(DeepLabV3Plus& net, const Normalization& norm, const 
   opt.check();
   torch::InferenceMode guard;
   cv::Mat src = bgr;
-  if (opt.downscale > 1.0) {
+  if (opt.downscale != 1.0) {
+    // Area averaging to shrink; bicubic to enlarge thin cracks for a network trained on wider ones.
     cv::resize(bgr, src,
                cv::Size(std::max(1, static_cast<int>(std::lround(bgr.cols / opt.downscale))),
                         std::max(1, static_cast<int>(std::lround(bgr.rows / opt.downscale)))),
-               0, 0, cv::INTER_AREA);
+               0, 0, opt.downscale > 1.0 ? cv::INTER_AREA : cv::INTER_CUBIC);
   }
   const torch::Tensor x = imageToTensor(src, norm);
   const int H = src.rows, W = src.cols;
@@ -122,7 +124,8 @@ cv::Mat predictProbability(DeepLabV3Plus& net, const Normalization& norm, const 
     }
     cv::divide(acc, wsum, prob);
   }
-  if (prob.size() != bgr.size()) cv::resize(prob, prob, bgr.size(), 0, 0, cv::INTER_LINEAR);
+  if (prob.size() != bgr.size())
+    cv::resize(prob, prob, bgr.size(), 0, 0, prob.cols > bgr.cols ? cv::INTER_AREA : cv::INTER_LINEAR);
   return prob;
 }
 

@@ -15,7 +15,7 @@ namespace crackscan::seg {
 struct PredictOptions {
   int tile = 1024;        ///< tile side [px, after downscale]; images no larger run whole
   int overlap = 128;      ///< minimum overlap between neighbouring tiles [px]
-  double downscale = 1;   ///< run the network at 1/downscale resolution (>= 1)
+  double downscale = 1;   ///< run the network at 1/downscale resolution (> 0; < 1 upsamples)
   int tile_batch = 1;     ///< tiles per forward pass
   void check() const;
 };

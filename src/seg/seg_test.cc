@@ -150,6 +150,12 @@ TEST(SegInfer, DownscaleKeepsSize) {
   const cv::Mat p = predictProbability(net, Normalization{}, syntheticSample(211, 97, 1).image, o);
   EXPECT_EQ(p.size(), cv::Size(211, 97));
   EXPECT_EQ(p.type(), CV_32F);
+  // Below 1 the network runs on an enlarged copy (thin cracks); the map still has the input's size.
+  o.downscale = 0.5;
+  const cv::Mat q = predictProbability(net, Normalization{}, syntheticSample(211, 97, 1).image, o);
+  EXPECT_EQ(q.size(), cv::Size(211, 97));
+  o.downscale = 0;
+  EXPECT_THROW(o.check(), std::invalid_argument);
 }
 
 TEST(SegMetrics, HandMadeMasks) {
