@@ -6,6 +6,8 @@
 #include <cstdlib>
 #include <random>
 
+#include <sys/resource.h>
+
 #include "lio/odometry.h"
 #include "lio/synthetic.h"
 #include "lio/trajectory_eval.h"
@@ -100,5 +102,8 @@ int main(int argc, char** argv) {
               res.scans.empty() ? std::size_t{0} : res.scans.front().raw_points);
   std::printf("ATE raw %.2f mm (rot %.3f deg), aligned %.2f mm; RPE %.3f %% (%zu pairs)\n", 1e3 * ev.ate_raw.rmse_m,
               ev.ate_raw.rot_rmse_deg, 1e3 * ev.ate_aligned.rmse_m, ev.rpe.trans_percent, ev.rpe.pairs);
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  std::printf("peak RSS %.1f MB (simulated scans included)\n", ru.ru_maxrss / 1024.0);
   return 0;
 }

@@ -16,7 +16,8 @@ void writeScanStatsCsv(const std::string& path, const std::vector<ScanStats>& sc
   writeFileAtomically(path, [&](std::ostream& os) {
     os << "index,stamp_s,end_time_s,status,raw_points,range_points,update_points,matched_points,iterations,"
           "converged,residual_rms_m,time_ms,cpu_ms,eig0,eig1,eig2,eig3,eig4,eig5,normal_eig0,normal_eig1,"
-          "normal_eig2,degenerate,imu_samples,imu_gap,max_imu_step_s,has_point_times,map_points\n";
+          "normal_eig2,degenerate,imu_samples,imu_gap,max_imu_step_s,has_point_times,map_points,prep_ms,"
+          "downsample_ms,update_ms,insert_ms,dense_ms\n";
     os << std::setprecision(12);
     for (const auto& s : scans) {
       os << s.index << ',' << toSeconds(s.stamp) << ',' << toSeconds(s.end_time) << ',' << toString(s.status) << ','
@@ -26,7 +27,8 @@ void writeScanStatsCsv(const std::string& path, const std::vector<ScanStats>& sc
       for (double e : s.info_eigenvalues) os << ',' << e;
       for (double e : s.normal_eigenvalues) os << ',' << e;
       os << ',' << int(s.degenerate) << ',' << s.imu_samples << ',' << int(s.imu_gap) << ',' << s.max_imu_step_s
-         << ',' << int(s.has_point_times) << ',' << s.map_points << '\n';
+         << ',' << int(s.has_point_times) << ',' << s.map_points << ',' << s.prep_ms << ',' << s.downsample_ms
+         << ',' << s.update_ms << ',' << s.insert_ms << ',' << s.dense_ms << '\n';
     }
   });
 }
@@ -45,6 +47,8 @@ nlohmann::json toJson(const ScanStats& s) {
           {"residual_rms_m", s.residual_rms_m},
           {"time_ms", s.time_ms},
           {"cpu_ms", s.cpu_ms},
+          {"step_ms", {{"prep", s.prep_ms}, {"downsample", s.downsample_ms}, {"update", s.update_ms},
+                       {"insert", s.insert_ms}, {"dense", s.dense_ms}}},
           {"info_eigenvalues", s.info_eigenvalues},
           {"normal_eigenvalues", s.normal_eigenvalues},
           {"degenerate", s.degenerate},
