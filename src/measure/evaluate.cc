@@ -104,6 +104,64 @@ std::vector<GtStation> readStationsCsv(const std::string& path) {
   return out;
 }
 
+Vec3 vec3(const nlohmann::json& a, const std::string& what) {
+  if (!a.is_array() || a.size() != 3) throw std::runtime_error(what + ": expected [x, y, z]");
+  return {a[0].get<double>(), a[1].get<double>(), a[2].get<double>()};
+}
+
+// Distractors from cracks.json and the 12 edges of every box in object.json (both optional).
+std::vector<GtFeature> readFeatures(const fs::path& d) {
+  std::vector<GtFeature> out;
+  std::error_code ec;
+  const fs::path cj = d / "cracks.json";
+  try {
+    std::ifstream in(cj);
+    const auto j = nlohmann::json::parse(in);
+    for (const auto& x : j.value("distractors", nlohmann::json::array())) {
+      GtFeature f;
+      f.name = x.value("name", std::string("?"));
+      f.type = x.value("type", std::string("distractor"));
+      f.width_mm = x.value("width_mm", 0.0);
+      for (const auto& q : x.at("points")) f.polyline.push_back(vec3(q, cj.string() + ": distractor " + f.name));
+      if (!f.polyline.empty()) out.push_back(std::move(f));
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(cj.string() + ": distractors: " + e.what());
+  }
+  const fs::path oj = d / "object.json";
+  if (!fs::is_regular_file(oj, ec)) return out;
+  try {
+    std::ifstream in(oj);
+    const auto j = nlohmann::json::parse(in);
+    for (const auto& o : j.value("objects", nlohmann::json::array())) {
+      if (o.value("type", std::string()) != "box") continue;
+      const Vec3 c = vec3(o.at("center"), oj.string() + ": center");
+      const Vec3 h = 0.5e-3 * vec3(o.at("size_mm"), oj.string() + ": size_mm");
+      Mat3 R = Mat3::Identity();
+      if (o.contains("rotation"))
+        for (int r = 0; r < 3; ++r) R.row(r) = vec3(o["rotation"][static_cast<std::size_t>(r)], oj.string() + ": rotation").transpose();
+      auto corner = [&](int i) {
+        return Vec3(c + R * Vec3((i & 1 ? 1 : -1) * h.x(), (i & 2 ? 1 : -1) * h.y(), (i & 4 ? 1 : -1) * h.z()));
+      };
+      for (int a = 0; a < 8; ++a)
+        for (int bit = 1; bit < 8; bit <<= 1)
+          if (!(a & bit)) out.push_back({o.value("name", std::string("object")) + " edge", "edge", {corner(a), corner(a | bit)}, 0.0});
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(oj.string() + ": " + e.what());
+  }
+  return out;
+}
+
+// Distance from p to a feature's outline (line: centre line minus half the width; marker: disc rim).
+double featureDistance(const Vec3& p, const GtFeature& f) {
+  double d = std::numeric_limits<double>::infinity();
+  if (f.polyline.size() == 1) d = (p - f.polyline[0]).norm();
+  for (std::size_t i = 1; i < f.polyline.size(); ++i)
+    d = std::min(d, pointSegmentDistance(p, f.polyline[i - 1], f.polyline[i]));
+  return std::max(0.0, d - 0.5e-3 * f.width_mm);
+}
+
 }  // namespace
 
 GroundTruth readGroundTruth(const std::string& dir) {
@@ -126,6 +184,7 @@ GroundTruth readGroundTruth(const std::string& dir) {
     for (std::size_t i = 1; i < g.polyline.size(); ++i) g.length_mm += (g.polyline[i] - g.polyline[i - 1]).norm() * 1e3;
     gt.cracks.push_back(std::move(g));
   }
+  gt.features = readFeatures(d);
   return gt;
 }
 
@@ -212,6 +271,7 @@ EvaluationResult evaluateInventory(const CrackInventory& inv, const GroundTruth&
   r.mean_match_distance_mm = mean(dist);
   // Cross-track position error of every measured station.
   std::vector<double> pos;
+  std::map<std::string, std::size_t> causes;
   for (const Station* s : all) {
     if (!s->measured()) continue;
     ++r.stations_total;
@@ -221,10 +281,20 @@ EvaluationResult evaluateInventory(const CrackInventory& inv, const GroundTruth&
         d = std::min(d, pointSegmentDistance(s->p_world, c.polyline[i - 1], c.polyline[i]));
     if (d > mr) {
       ++r.stations_off_crack;
+      const GtFeature* cause = nullptr;
+      double best = mr;
+      for (const auto& f : gt.features) {
+        const double df = featureDistance(s->p_world, f);
+        if (df <= best) best = df, cause = &f;
+      }
+      ++causes[cause ? cause->name + " (" + cause->type + ")" : std::string("elsewhere")];
       continue;
     }
     pos.push_back(d * 1e3);
   }
+  r.off_crack_causes.assign(causes.begin(), causes.end());
+  std::stable_sort(r.off_crack_causes.begin(), r.off_crack_causes.end(),
+                   [](const auto& a, const auto& b) { return a.second > b.second; });
   r.mean_position_error_mm = mean(pos);
   r.median_position_error_mm = median(pos);
   r.max_position_error_mm = pos.empty() ? 0.0 : *std::max_element(pos.begin(), pos.end());
@@ -268,6 +338,9 @@ void writeEvaluationJson(const EvaluationResult& r, const std::string& path) {
   nlohmann::json cm = nlohmann::json::object();
   for (const auto& [name, ids] : r.crack_matches) cm[name] = ids;
   j["crack_matches"] = std::move(cm);
+  nlohmann::json oc = nlohmann::json::array();
+  for (const auto& [name, n] : r.off_crack_causes) oc.push_back({{"near", name}, {"stations", n}});
+  j["off_crack_causes"] = std::move(oc);
   nlohmann::json rows = nlohmann::json::array();
   for (const auto& w : r.rows)
     rows.push_back({{"id", w.gt_id}, {"crack", w.crack}, {"reference_mm", w.reference_mm},

@@ -29,11 +29,21 @@ struct GtCrack {
   std::vector<double> width_mm;  ///< per vertex
   double length_mm = 0;
 };
+/// A crack look-alike (cracks.json "distractors": joint, pen line, shadow, marker) or an edge of
+/// an object box (object.json), for telling where false stations come from.
+struct GtFeature {
+  std::string name;  ///< e.g. "J1" or "slab edge"
+  std::string type;  ///< joint | pen | shadow | marker | edge
+  std::vector<Vec3> polyline;  ///< [m] world; one point for a marker
+  double width_mm = 0;         ///< line width, or marker diameter
+};
 struct GroundTruth {
   std::vector<GtStation> stations;
   std::vector<GtCrack> cracks;
+  std::vector<GtFeature> features;  ///< optional (older folders have none)
 };
-/// Reads stations.json (else stations.csv) and cracks.json from the folder; throws naming the file.
+/// Reads stations.json (else stations.csv) and cracks.json from the folder, and the distractors
+/// (cracks.json) and object box edges (object.json) when present; throws naming the file.
 GroundTruth readGroundTruth(const std::string& gt_dir);
 
 struct EvaluationOptions {
@@ -84,6 +94,9 @@ struct EvaluationResult {
   double mean_match_distance_mm = 0;
   std::size_t stations_total = 0;   ///< measured stations in the inventory
   std::size_t stations_off_crack = 0;  ///< measured stations farther than match_radius_mm from any true crack
+  /// Off-crack stations by the nearest ground-truth feature within match_radius_mm of its outline
+  /// ("J1 (joint)", "slab edge (edge)"), else "elsewhere"; most frequent first.
+  std::vector<std::pair<std::string, std::size_t>> off_crack_causes;
   std::size_t cracks_reference = 0, cracks_found = 0;
   /// Per reference crack: the inventory cracks whose stations match it (a crack split in several
   /// instances lists several ids).

@@ -206,5 +206,31 @@ TEST(Evaluate, TableSixMatchesStationsByPosition) {
   fs::remove(p);
 }
 
+TEST(Evaluate, OffCrackStationsAreAttributedToTheNearestLookAlike) {
+  std::vector<ViewMeasurement> views(1);
+  addPiece(views[0], 0, Vec3(0, 0, 0.6), Vec3(0.1, 0, 0.6), 0.55, 0.1);      // on a joint
+  addPiece(views[0], 1, Vec3(0, 0.2, 0.6), Vec3(0.1, 0.2, 0.6), 0.55, 0.1);  // on nothing
+  const CrackInventory inv = buildInventory(views, StationOptions{}, InventoryOptions{});
+  GroundTruth gt;
+  GtCrack c;
+  c.name = "C1";
+  c.polyline = {Vec3(0, -0.5, 0.6), Vec3(0.1, -0.5, 0.6)};
+  c.width_mm = {0.5, 0.5};
+  gt.cracks.push_back(c);
+  // The joint's centre line is 3 mm off the stations, but 2 mm of it is its half width.
+  gt.features.push_back({"J1", "joint", {Vec3(-0.1, 0.003, 0.6), Vec3(0.2, 0.003, 0.6)}, 4.0});
+  gt.features.push_back({"M1", "marker", {Vec3(0.05, 0.3, 0.6)}, 25.0});
+  EvaluationOptions o;
+  o.match_radius_mm = 2.0;
+  const EvaluationResult r = evaluateInventory(inv, gt, o);
+  ASSERT_EQ(r.stations_off_crack, r.stations_total);
+  ASSERT_EQ(r.off_crack_causes.size(), 2u);
+  std::size_t joint = 0, elsewhere = 0;
+  for (const auto& [name, n] : r.off_crack_causes) (name == "J1 (joint)" ? joint : elsewhere) += n;
+  EXPECT_GT(joint, 5u);
+  EXPECT_EQ(joint + elsewhere, r.stations_total);
+  EXPECT_EQ(r.off_crack_causes[0].second, std::max(joint, elsewhere));
+}
+
 }  // namespace
 }  // namespace crackscan::measure

@@ -51,6 +51,15 @@ using json = nlohmann::json;
 
 namespace {
 
+// " (near J1 (joint) 90, elsewhere 311, ...)": where the false stations lie, most frequent first.
+std::string offCrackCauses(const measure::EvaluationResult& ev) {
+  if (ev.off_crack_causes.empty()) return "";
+  std::string s = " (near: ";
+  for (std::size_t i = 0; i < ev.off_crack_causes.size(); ++i)
+    s += fmt::format("{}{} {}", i ? ", " : "", ev.off_crack_causes[i].first, ev.off_crack_causes[i].second);
+  return s + ")";
+}
+
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
@@ -953,7 +962,8 @@ void Runner::report(StageRecord& r) {
         {"station position error (cross-track) mean / median / max",
          fmt::format("{:.2f} / {:.2f} / {:.2f} mm", ev->mean_position_error_mm, ev->median_position_error_mm,
                      ev->max_position_error_mm)},
-        {"measured stations off any true crack", fmt::format("{} of {}", ev->stations_off_crack, ev->stations_total)},
+        {"measured stations off any true crack", fmt::format("{} of {}{}", ev->stations_off_crack, ev->stations_total,
+                                                              offCrackCauses(*ev))},
         {"reference cracks found", fmt::format("{} of {}", ev->cracks_found, ev->cracks_reference)}};
     measure::writeEvaluationJson(*ev, path(out_, "08-report/eval.json"));
     res_.summary["gt"] = {{"mae_mm", ev->mean_abs_error_mm}, {"mre", ev->mean_rel_error},
