@@ -128,6 +128,8 @@ void StationOptions::check() const {
   require(plane_radius_mm > 0, "plane_radius_mm", "must be positive");
   require(min_plane_points >= 3, "min_plane_points", "must be >= 3");
   require(max_plane_rms_mm > 0, "max_plane_rms_mm", "must be positive");
+  require(max_depth_offset_mm > 0, "max_depth_offset_mm", "must be positive");
+  require(zbuffer_splat >= 0 && zbuffer_splat <= 8, "zbuffer_splat", "must be in [0, 8]");
   require(zbuffer_scale >= 0 && zbuffer_scale <= 1, "zbuffer_scale", "must be in [0, 1]");
   require(visibility_tolerance_mm > 0, "visibility_tolerance_mm", "must be positive");
   require(max_footprint_mm_per_px > 0, "max_footprint_mm_per_px", "must be positive");
@@ -273,6 +275,10 @@ ViewSample measureAtPixel(const MeasureView& view, const cv::Mat& grey, const cv
     return s;
   }
   s.plane_rms_mm = pl->rms_m * 1e3;
+  if ((*p_mid - guess).norm() > o.max_depth_offset_mm * 1e-3) {
+    s.status = "bad-depth";
+    return s;
+  }
   const Vec3 cam = view.T_world_camera.translation();
   if (pl->n.dot(cam - *p_mid) < 0) pl->n = -pl->n, pl->d = -pl->d;
   s.p_world = *p_mid;
@@ -374,12 +380,28 @@ ViewMeasurement measureView(const MeasureView& view, int view_index, const std::
   const int bw = std::max(1, static_cast<int>(std::ceil(size.width * sc))),
             bh = std::max(1, static_cast<int>(std::ceil(size.height * sc)));
   cv::Mat zbuf(bh, bw, CV_32FC1, cv::Scalar(std::numeric_limits<float>::infinity()));
+  const Vec3 cam_centre = view.T_world_camera.translation();
+  const bool cull = o.normals_outward && normals && normals->size() == cloud.size();
+  std::size_t culled = 0;
   for (std::size_t i = 0; i < fp.index.size(); ++i) {
+    if (cull) {
+      const Eigen::Vector3f& nw = (*normals)[fp.index[i]];
+      const Vec3 to_cam = cam_centre - cloud[fp.index[i]].cast<double>();
+      if (nw.norm() > 0.5 && nw.cast<double>().dot(to_cam) < -0.1 * nw.norm() * to_cam.norm()) {
+        ++culled;
+        continue;
+      }
+    }
     const int x = std::clamp(static_cast<int>(fp.pixel[i].x() * sc), 0, bw - 1);
     const int y = std::clamp(static_cast<int>(fp.pixel[i].y() * sc), 0, bh - 1);
-    float& z = zbuf.at<float>(y, x);
-    z = std::min(z, fp.p_camera[i].z());
+    const float zi = fp.p_camera[i].z();
+    for (int yy = std::max(0, y - o.zbuffer_splat); yy <= std::min(bh - 1, y + o.zbuffer_splat); ++yy)
+      for (int xx = std::max(0, x - o.zbuffer_splat); xx <= std::min(bw - 1, x + o.zbuffer_splat); ++xx) {
+        float& z = zbuf.at<float>(yy, xx);
+        z = std::min(z, zi);
+      }
   }
+  out.back_facing_points = culled;
   auto depthAt = [&](const Vec2& px) -> double {
     const int x = static_cast<int>(px.x() * sc), y = static_cast<int>(px.y() * sc);
     for (int r = 0; r <= 3; ++r) {

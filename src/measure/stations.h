@@ -53,10 +53,20 @@ struct StationOptions {
   double plane_radius_mm = 25.0;    ///< [mm] cloud points within this radius of the sample (noisy LiDAR clouds need ~25)
   std::size_t min_plane_points = 8; ///< [-] fewer: no plane, the sample is flagged "no-cloud"
   double max_plane_rms_mm = 3.0;    ///< [mm] worse fits are flagged "bad-plane"
+  /// [mm] the crack centre on the local plane must lie this close to the depth-buffer point of its
+  /// pixel; farther means the plane belongs to another surface (an edge, an occluder): "bad-depth"
+  double max_depth_offset_mm = 10.0;
   /// [-] depth buffer for the first depth guess, fraction of the image; 0 = automatic: a cell is two
   /// cloud point spacings at the view's median depth, so the front surface fills every cell (a
   /// finer buffer lets points of a farther face show through the gaps of a sparse nearer one).
   double zbuffer_scale = 0.0;
+  /// [cells] every point also fills the cells within this Chebyshev radius, so a sparse nearer
+  /// surface (a face seen at a grazing angle) has no holes for a farther one to show through.
+  int zbuffer_splat = 1;
+  /// The cloud's normals point out of the surface (the fusion stage orients them towards the
+  /// LiDAR): points facing away from the camera (cos < -0.1) stay out of the depth buffer, so the
+  /// far side of the member never gives the depth of a pixel. False: normals are not used there.
+  bool normals_outward = false;
   double visibility_tolerance_mm = 10.0;  ///< [mm] a station is visible when within this of the depth buffer
   // View quality (stations seen only worse than this are flagged, not guessed).
   double max_footprint_mm_per_px = 0.5;   ///< [mm/px] across the crack, on the plane
@@ -90,7 +100,7 @@ struct ViewSample {
   double range_m = 0;               ///< [m] camera to p_world
   double crack_prob = 1;            ///< mean probability on the skeleton point (1 without a map)
   double plane_rms_mm = 0;
-  /// "ok", "no-cloud", "bad-plane", "no-edge", "coarse", "oblique"
+  /// "ok", "no-cloud", "bad-plane", "bad-depth", "no-edge", "coarse", "oblique"
   std::string status = "ok";
   bool good() const { return status == "ok"; }
 };
@@ -110,6 +120,7 @@ struct ViewMeasurement {
   std::vector<ViewSample> samples;
   std::vector<std::vector<int>> pieces;  ///< per skeleton branch: indices into samples, in order
   std::size_t skeleton_pixels = 0, cloud_points_in_view = 0;
+  std::size_t back_facing_points = 0;  ///< frustum points left out of the depth buffer (normals_outward)
   double seconds = 0;
 };
 

@@ -135,6 +135,48 @@ TEST(Stations, RenderedStraightCrackWidthOnATiltedPlane) {
   }
 }
 
+TEST(Stations, FarSideOfTheMemberNeverGivesTheDepth) {
+  // A sparse front face (6 mm spacing) over the dense far face of a 60 mm thick member, whose
+  // outward normals point away from the camera: through the gaps of the front face, a plain
+  // depth buffer sees the far face and places samples 60 mm behind the crack.
+  SyntheticScene sc(1.0);
+  std::vector<Eigen::Vector3f> cloud, normals;
+  for (double x = -0.06; x <= 0.06; x += 0.006)
+    for (double y = -0.06; y <= 0.06; y += 0.006) {
+      cloud.emplace_back(static_cast<float>(x), static_cast<float>(y), 0.f);
+      normals.emplace_back(0.f, 0.f, 1.f);
+    }
+  for (double x = -0.06; x <= 0.06; x += 0.001)
+    for (double y = -0.06; y <= 0.06; y += 0.001) {
+      cloud.emplace_back(static_cast<float>(x), static_cast<float>(y), -0.06f);
+      normals.emplace_back(0.f, 0.f, -1.f);
+    }
+  const PointGrid grid(cloud, 0.01);
+  auto placed = [&](bool outward, int splat, std::size_t* behind) {
+    StationOptions o;
+    o.normals_outward = outward;
+    o.zbuffer_splat = splat;
+    const ViewMeasurement m = measureView(sc.view(), 0, cloud, grid, o, &normals);
+    std::size_t good = 0;
+    *behind = 0;
+    for (const auto& s : m.samples) {
+      if (!s.good()) continue;
+      ++good;
+      if (s.p_world.z() < -0.03) ++*behind;
+    }
+    return std::make_pair(good, m.back_facing_points);
+  };
+  std::size_t behind = 0;
+  const auto [good, culled] = placed(true, 1, &behind);
+  EXPECT_GT(good, 20u);
+  EXPECT_EQ(behind, 0u);
+  EXPECT_GT(culled, 10000u);
+  // Without the outward normals and the splat, the far face does leak through.
+  std::size_t behind_plain = 0;
+  placed(false, 0, &behind_plain);
+  EXPECT_GT(behind_plain, 0u);
+}
+
 TEST(Stations, ObliqueViewOfADiagonalCrackMeasuresAcrossThe3DCrack) {
   // 50 deg tilt, crack at 45 deg to the tilt axis: the image normal is not the image of the 3D
   // normal; the width is taken across the 3D crack direction.

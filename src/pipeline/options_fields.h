@@ -174,7 +174,9 @@ void visitFields(measure::StationOptions& o, V& v) {
   v("plane_radius_mm", o.plane_radius_mm, "[mm] cloud points for the local plane");
   v("min_plane_points", o.min_plane_points, "fewer: no plane (no-cloud)");
   v("max_plane_rms_mm", o.max_plane_rms_mm, "[mm] worse plane fits are flagged");
+  v("max_depth_offset_mm", o.max_depth_offset_mm, "[mm] crack centre on the plane vs its depth-buffer point (bad-depth)");
   v("zbuffer_scale", o.zbuffer_scale, "depth buffer / image resolution");
+  v("zbuffer_splat", o.zbuffer_splat, "[cells] each cloud point also fills its neighbours within this radius (no holes)");
   v("visibility_tolerance_mm", o.visibility_tolerance_mm, "[mm] station visibility against the depth buffer");
   v("max_footprint_mm_per_px", o.max_footprint_mm_per_px, "[mm/px] coarser views are not used");
   v("max_view_angle_deg", o.max_view_angle_deg, "[deg] more oblique views are not used");

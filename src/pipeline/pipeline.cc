@@ -720,6 +720,10 @@ class Runner {
     mo.keyframes = o_.keyframes;
     mo.keyframes.enabled = false;
     mo.stations = o_.measurement.stations;
+    // The fusion stage wrote outward normals when it culled back faces: the depth buffer of the
+    // measurement can then leave the member's far side out.
+    if (const StageRecord* f = manifest_.find(Stage::kFusion))
+      mo.stations.normals_outward = f->summary.value("back_face_culling", false);
     mo.inventory = o_.measurement.inventory;
     mo.cloud_crop_m = o_.measurement.cloud_crop_m;
     ProgressBar bar("measurement");
