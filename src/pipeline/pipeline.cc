@@ -1086,6 +1086,16 @@ io::PointCloud voxelThin(const io::PointCloud& cloud, double leaf_m) {
   for (std::size_t k = 0; k < acc.size(); ++k) out.xyz[k] = (acc[k].sum / acc[k].n).cast<float>();
   for (const auto& [name, values] : cloud.fields) {
     std::vector<double> sum(acc.size(), 0.0);
+    if (name == "time") {
+      // A real observation time, not the mean: points seen at the start and at the end of a loop
+      // would average to a moment when the LiDAR was on the other side, and the normals oriented
+      // towards the LiDAR at that time (fusion, measurement) would point into the member.
+      std::vector<char> set(acc.size(), 0);
+      for (std::size_t i = 0; i < cloud.size(); ++i)
+        if (of[i] != std::numeric_limits<std::uint32_t>::max() && !set[of[i]]) sum[of[i]] = values[i], set[of[i]] = 1;
+      out.setField(name, std::move(sum), cloud.typeOf(name));
+      continue;
+    }
     for (std::size_t i = 0; i < cloud.size(); ++i)
       if (of[i] != std::numeric_limits<std::uint32_t>::max()) sum[of[i]] += values[i];
     for (std::size_t k = 0; k < acc.size(); ++k) sum[k] /= acc[k].n;
