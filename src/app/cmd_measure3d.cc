@@ -145,6 +145,8 @@ void addMeasureCommand(CLI::App& app) {
   cmd->add_option("--match-radius-mm", st.match_radius_mm, "[mm] view samples this close to a station measure it")
       ->capture_default_str();
   cmd->add_option("--sample-step", st.sample_step_px, "[px] per-view samples along the skeleton")->capture_default_str();
+  cmd->add_flag("--normals-outward", st.normals_outward,
+                "the cloud's normals point out of the surface (crackscan fuse output): back faces stay out of the depth buffer");
   cmd->add_flag("--no-keyframes", a.no_keyframes, "measure in every image (default: fusion's keyframes)");
   cmd->add_option("--kf-translation", a.o.keyframes.min_translation_m, "[m] keyframe translation")->capture_default_str();
   cmd->add_option("--kf-rotation", a.o.keyframes.min_rotation_deg, "[deg] keyframe rotation")->capture_default_str();
