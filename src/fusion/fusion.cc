@@ -160,7 +160,7 @@ ViewStats FusionAccumulator::addView(const ViewInput& view) {
       const Eigen::Vector3f ray_world = R_world_camera * fp.p_camera[k] / fp.p_camera[k].norm();  // camera -> point
       if (incidence_test && nrm.squaredNorm() > 0 && std::abs(nrm.dot(ray_world)) < cos_max_inc) continue;
       // Outward normal and camera-to-point ray point the same way: the camera is behind the surface.
-      if (cull_back && nrm.dot(ray_world) > back_tol) {
+      if (cull_back && isBackFacing(nrm, ray_world, back_tol)) {
         back_facing.fetch_add(1, std::memory_order_relaxed);
         continue;
       }

@@ -48,6 +48,13 @@ VisibilityResult zbufferVisibility(const std::vector<Eigen::Vector3f>& p_camera,
 double autoZBufferScale(const std::vector<Eigen::Vector3f>& p_camera, const CameraModel& camera, double spacing_m,
                         double cells_per_spacing);
 
+/// The camera sees the surface from behind: its outward normal and the camera-to-point ray point
+/// the same way, cos(normal, ray) > tolerance (FusionOptions::back_face_tolerance). Normals of
+/// unknown direction (zero) are never back-facing.
+inline bool isBackFacing(const Eigen::Vector3f& normal, const Eigen::Vector3f& ray_camera_to_point, float tolerance) {
+  const float nn = normal.norm(), rn = ray_camera_to_point.norm();
+  return nn > 0 && rn > 0 && normal.dot(ray_camera_to_point) > tolerance * nn * rn;
+}
 /// Dispatches on options.visibility; n_camera as for zbufferVisibility (unused by HPR).
 VisibilityResult visibility(const FrustumPoints& points, const CameraModel& camera, const FusionOptions& options,
                             const std::vector<Eigen::Vector3f>* n_camera = nullptr);

@@ -28,6 +28,13 @@ double pointSegmentDistance(const Vec3& p, const Vec3& a, const Vec3& b) {
   return (p - (a + t * ab)).norm();
 }
 
+// Distance from p to a polyline (a single point: to that point).
+double polylineDistance(const Vec3& p, const std::vector<Vec3>& line) {
+  double d = line.size() == 1 ? (p - line[0]).norm() : std::numeric_limits<double>::infinity();
+  for (std::size_t i = 1; i < line.size(); ++i) d = std::min(d, pointSegmentDistance(p, line[i - 1], line[i]));
+  return d;
+}
+
 double mean(const std::vector<double>& v) {
   if (v.empty()) return 0;
   double s = 0;
@@ -155,11 +162,7 @@ std::vector<GtFeature> readFeatures(const fs::path& d) {
 
 // Distance from p to a feature's outline (line: centre line minus half the width; marker: disc rim).
 double featureDistance(const Vec3& p, const GtFeature& f) {
-  double d = std::numeric_limits<double>::infinity();
-  if (f.polyline.size() == 1) d = (p - f.polyline[0]).norm();
-  for (std::size_t i = 1; i < f.polyline.size(); ++i)
-    d = std::min(d, pointSegmentDistance(p, f.polyline[i - 1], f.polyline[i]));
-  return std::max(0.0, d - 0.5e-3 * f.width_mm);
+  return std::max(0.0, polylineDistance(p, f.polyline) - 0.5e-3 * f.width_mm);
 }
 
 }  // namespace
@@ -277,8 +280,7 @@ EvaluationResult evaluateInventory(const CrackInventory& inv, const GroundTruth&
     ++r.stations_total;
     double d = std::numeric_limits<double>::infinity();
     for (const auto& c : gt.cracks)
-      for (std::size_t i = 1; i < c.polyline.size(); ++i)
-        d = std::min(d, pointSegmentDistance(s->p_world, c.polyline[i - 1], c.polyline[i]));
+      if (c.polyline.size() > 1) d = std::min(d, polylineDistance(s->p_world, c.polyline));
     if (d > mr) {
       ++r.stations_off_crack;
       const GtFeature* cause = nullptr;

@@ -380,17 +380,15 @@ ViewMeasurement measureView(const MeasureView& view, int view_index, const std::
   const int bw = std::max(1, static_cast<int>(std::ceil(size.width * sc))),
             bh = std::max(1, static_cast<int>(std::ceil(size.height * sc)));
   cv::Mat zbuf(bh, bw, CV_32FC1, cv::Scalar(std::numeric_limits<float>::infinity()));
-  const Vec3 cam_centre = view.T_world_camera.translation();
+  const Eigen::Vector3f cam_centre = view.T_world_camera.translation().cast<float>();
+  constexpr float kBackFaceTolerance = 0.1f;  // as fusion's default back_face_tolerance
   const bool cull = o.normals_outward && normals && normals->size() == cloud.size();
   std::size_t culled = 0;
   for (std::size_t i = 0; i < fp.index.size(); ++i) {
-    if (cull) {
-      const Eigen::Vector3f& nw = (*normals)[fp.index[i]];
-      const Vec3 to_cam = cam_centre - cloud[fp.index[i]].cast<double>();
-      if (nw.norm() > 0.5 && nw.cast<double>().dot(to_cam) < -0.1 * nw.norm() * to_cam.norm()) {
-        ++culled;
-        continue;
-      }
+    if (cull && (*normals)[fp.index[i]].norm() > 0.5 &&
+        fusion::isBackFacing((*normals)[fp.index[i]], cloud[fp.index[i]] - cam_centre, kBackFaceTolerance)) {
+      ++culled;
+      continue;
     }
     const int x = std::clamp(static_cast<int>(fp.pixel[i].x() * sc), 0, bw - 1);
     const int y = std::clamp(static_cast<int>(fp.pixel[i].y() * sc), 0, bh - 1);

@@ -60,6 +60,9 @@ std::string offCrackCauses(const measure::EvaluationResult& ev) {
   return s + ")";
 }
 
+// Fast PNG (level 1): full-resolution images and maps at the default level took about a second each.
+const std::vector<int> kFastPng = {cv::IMWRITE_PNG_COMPRESSION, 1};
+
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
@@ -502,8 +505,7 @@ class Runner {
       const std::string name = formatStampSeconds6(f.stamp);
       cv::Mat img = f.image;
       if (img.depth() != CV_8U) img.convertTo(img, CV_8U, 1.0 / 257);
-      if (!cv::imwrite(path(out_, std::string(StageFiles::kKeyframeImages) + "/" + name + ".png"), img,
-                       {cv::IMWRITE_PNG_COMPRESSION, 1}))
+      if (!cv::imwrite(path(out_, std::string(StageFiles::kKeyframeImages) + "/" + name + ".png"), img, kFastPng))
         throw std::runtime_error(dir + ": cannot write keyframe image " + name + ".png");
       list.push_back({{"index", i}, {"stamp_ns", f.stamp}, {"name", name}, {"reason", d.reason},
                       {"translation_m", d.translation_m}, {"rotation_deg", d.rotation_deg}, {"overlap", d.overlap},
@@ -572,11 +574,8 @@ class Runner {
       prob.convertTo(p8, CV_8U, 255.0);
       const cv::Mat mask = prob > thr;
       crack_px += cv::countNonZero(mask);
-      // Fast PNG (level 1): full-resolution maps at the default level took about a second each.
-      cv::imwrite(path(out_, std::string(StageFiles::kBaseProb) + "/" + kfs[i].name + ".png"), p8,
-                  {cv::IMWRITE_PNG_COMPRESSION, 1});
-      cv::imwrite(path(out_, std::string(StageFiles::kBaseMasks) + "/" + kfs[i].name + ".png"), mask,
-                  {cv::IMWRITE_PNG_COMPRESSION, 1});
+      cv::imwrite(path(out_, std::string(StageFiles::kBaseProb) + "/" + kfs[i].name + ".png"), p8, kFastPng);
+      cv::imwrite(path(out_, std::string(StageFiles::kBaseMasks) + "/" + kfs[i].name + ".png"), mask, kFastPng);
       bar.update(i + 1, kfs.size());
     }
     r.outputs = {StageFiles::kBaseMasks, StageFiles::kBaseProb};
@@ -660,7 +659,7 @@ class Runner {
       skipped += rr.skipped();
       base_px += cv::countNonZero(rr.base_mask);
       final_px += cv::countNonZero(rr.mask);
-      cv::imwrite(maskPath(StageFiles::kMasks, k.name), rr.mask, {cv::IMWRITE_PNG_COMPRESSION, 1});
+      cv::imwrite(maskPath(StageFiles::kMasks, k.name), rr.mask, kFastPng);
       writeFileAtomically((fs::path(log_dir) / (k.name + ".json")).string(), refine::refineLog(rr).dump(1) + "\n");
       logs.push_back({{"image", k.name}, {"crops", rr.crops.size()}, {"accepted", rr.accepted()},
                       {"rejected", rr.rejected()}, {"skipped", rr.skipped()}});
@@ -1090,9 +1089,9 @@ io::PointCloud voxelThin(const io::PointCloud& cloud, double leaf_m) {
       // A real observation time, not the mean: points seen at the start and at the end of a loop
       // would average to a moment when the LiDAR was on the other side, and the normals oriented
       // towards the LiDAR at that time (fusion, measurement) would point into the member.
-      std::vector<char> set(acc.size(), 0);
+      std::vector<char> seen(acc.size(), 0);
       for (std::size_t i = 0; i < cloud.size(); ++i)
-        if (of[i] != std::numeric_limits<std::uint32_t>::max() && !set[of[i]]) sum[of[i]] = values[i], set[of[i]] = 1;
+        if (of[i] != std::numeric_limits<std::uint32_t>::max() && !seen[of[i]]) sum[of[i]] = values[i], seen[of[i]] = 1;
       out.setField(name, std::move(sum), cloud.typeOf(name));
       continue;
     }
