@@ -71,7 +71,7 @@ struct SimArgs {
   std::uint64_t seed = 1;
   std::string format = "bag";
   double duration = 0, image_scale = 0, camera_rate = 0;
-  bool json = false, compressed = false, no_masks = false, no_images = false;
+  bool json = false, compressed = false, no_masks = false, no_images = false, coverage_masks = false;
 };
 
 sim::SimulationSummary run(const sim::SceneSpec& spec, const SimArgs& a) {
@@ -83,6 +83,7 @@ sim::SimulationSummary run(const sim::SceneSpec& spec, const SimArgs& a) {
   o.duration_s = a.duration;
   o.image_scale = a.image_scale;
   o.write_masks = !a.no_masks;
+  o.write_coverage = a.coverage_masks;
   o.camera_rate_hz = a.camera_rate;
   o.write_images = !a.no_images;
   auto bar = std::make_shared<ProgressBar>("simulate " + spec.name);
@@ -112,6 +113,8 @@ void addSimulateCommand(CLI::App& app) {
   cmd->add_flag("--no-images", a.no_images, "LiDAR + IMU only: no camera images are rendered or written");
   cmd->add_flag("--compressed", a.compressed, "bag images as sensor_msgs/CompressedImage (jpeg)");
   cmd->add_flag("--no-masks", a.no_masks, "do not write the crack masks");
+  cmd->add_flag("--coverage-masks", a.coverage_masks,
+                "also write masks_coverage/: per pixel the fraction of supersamples on a crack (0..255)");
   cmd->add_flag("--json", a.json, "print the summary as JSON");
   cmd->callback([] {
     if (a.scene_file.empty() && a.preset.empty()) throw CLI::ValidationError("simulate", "give --scene FILE or --preset NAME");

@@ -186,9 +186,14 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   if (!scan.has_point_times) ++report_.scans_without_point_times;
 
   // --- range filter (blind / max range), stride
-  std::vector<Vec3> pts;
-  std::vector<double> times;
-  std::vector<float> intens;
+  // Per-scan buffers are members so their pages stay mapped from one scan to the next (fresh
+  // vectors of 64k points were page-faulted in every scan).
+  std::vector<Vec3>& pts = buf_pts_;
+  std::vector<double>& times = buf_times_;
+  std::vector<float>& intens = buf_intens_;
+  pts.clear();
+  times.clear();
+  intens.clear();
   pts.reserve(scan.points.size() / static_cast<std::size_t>(o_.point_stride) + 1);
   times.reserve(pts.capacity());
   intens.reserve(pts.capacity());
@@ -228,10 +233,23 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   const Mat3 R_il = x_.R_il, R_li = x_.R_il.transpose();
   const Vec3 t_il = x_.t_il;
   if (scan.has_point_times && !segs.empty()) {
+    // Segment of each point: the last with t0 <= t (the first for earlier points). Sweeps are
+    // nearly time-ordered, so the previous point's segment is checked before a binary search.
+    std::size_t seg = 0;
+    auto holds = [&](std::size_t k, double t) {
+      return (k == 0 || segs[k].t0 <= t) && (k + 1 == segs.size() || t < segs[k + 1].t0);
+    };
     for (std::size_t i = 0; i < pts.size(); ++i) {
-      auto it = std::upper_bound(segs.begin(), segs.end(), times[i],
-                                 [](double t, const Segment& s) { return t < s.t0; });
-      const Segment& sg = it == segs.begin() ? segs.front() : *(it - 1);
+      if (!holds(seg, times[i])) {
+        if (seg + 1 < segs.size() && holds(seg + 1, times[i])) {
+          ++seg;
+        } else {
+          auto it = std::upper_bound(segs.begin(), segs.end(), times[i],
+                                     [](double t, const Segment& s) { return t < s.t0; });
+          seg = it == segs.begin() ? 0 : static_cast<std::size_t>(it - segs.begin()) - 1;
+        }
+      }
+      const Segment& sg = segs[seg];
       const double tau = times[i] - sg.t0;
       const Vec3 pj = sg.p + sg.v * tau + 0.5 * sg.a_world * tau * tau;
       const Vec3 p_imu_end = Re_T * (sg.R * rotateByExp(sg.w * tau, R_il * pts[i] + t_il) + pj - pe);
@@ -269,7 +287,8 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   lap = std::chrono::steady_clock::now();
   const Mat3 R_wl = x_.R * x_.R_il;
   const Vec3 t_wl = x_.R * x_.t_il + x_.p;
-  std::vector<Vec3> upd_world(upd.size());
+  std::vector<Vec3>& upd_world = buf_upd_world_;
+  upd_world.resize(upd.size());
   for (std::size_t i = 0; i < upd.size(); ++i) upd_world[i] = R_wl * upd[i] + t_wl;
   map_.insert(upd_world);
   // Local-map window: drop cells far from the LiDAR once it moved local_map_update_m (bounded memory).
@@ -319,8 +338,10 @@ void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st) 
   const Eigen::MatrixXd P_inv = P_.ldlt().solve(Eigen::MatrixXd::Identity(N, N));
   NavState xk = x_prior;
 
-  std::vector<Plane> planes(n);
-  std::vector<char> has_plane(n, 0);
+  std::vector<Plane>& planes = buf_planes_;
+  std::vector<char>& has_plane = buf_has_plane_;
+  planes.resize(n);
+  has_plane.assign(n, 0);
   bool searched = false;
   Vec3 last_search_t = Vec3::Zero();
   Mat3 last_search_R = Mat3::Identity();

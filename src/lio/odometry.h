@@ -14,6 +14,7 @@
 #include "core/progress.h"
 #include "core/sensor_data.h"
 #include "lio/options.h"
+#include "lio/plane.h"
 #include "lio/state.h"
 #include "lio/voxel_map.h"
 
@@ -148,6 +149,13 @@ class LidarInertialOdometry {
   double prev_end_ = 0;
   bool have_window_ = false;
   Vec3 window_center_ = Vec3::Zero();  // LiDAR position at the last local-map eviction
+  // Scratch reused across scans (capacity kept): range-filtered points, their times and
+  // intensities, the update's planes, the world-frame update points.
+  std::vector<Vec3> buf_pts_, buf_upd_world_;
+  std::vector<double> buf_times_;
+  std::vector<float> buf_intens_;
+  std::vector<Plane> buf_planes_;
+  std::vector<char> buf_has_plane_;
 };
 
 /// Appends the run-level warnings (skipped scans, IMU gaps, ill-conditioned updates) to r.warnings.

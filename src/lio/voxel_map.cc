@@ -119,7 +119,21 @@ void VoxelMap::knn(const Vec3& query, int k, double max_radius, std::vector<Neig
   // A point in shell s (Chebyshev distance s in cells) is at least (s - 1) * cell away, so after
   // shell s every unseen point is >= s * cell away.
   const int max_shell = static_cast<int>(std::floor(max_radius * inv_cell_)) + 1;
-  out.reserve(static_cast<std::size_t>(k) + 1);
+  // The best k so far live in a small sorted array (k <= kMaxK; more use a vector): moving
+  // (distance, pointer) pairs is cheaper than inserting Neighbor values into `out`.
+  constexpr int kMaxK = 32;
+  struct Cand {
+    double d2;
+    const Eigen::Vector3f* p;
+  };
+  Cand small[kMaxK];
+  std::vector<Cand> large;
+  Cand* best = small;
+  if (k > kMaxK) {
+    large.resize(static_cast<std::size_t>(k));
+    best = large.data();
+  }
+  int count = 0;
   // worst: squared distance a candidate must beat (the k-th so far, or max_radius^2).
   double worst = r2max;
   bool full = false;
@@ -129,12 +143,15 @@ void VoxelMap::knn(const Vec3& query, int k, double max_radius, std::vector<Neig
       const double ddx = pf.x() - query.x(), ddy = pf.y() - query.y(), ddz = pf.z() - query.z();
       const double d2 = ddx * ddx + ddy * ddy + ddz * ddz;
       if (full ? d2 >= worst : d2 > worst) continue;
-      auto pos = std::upper_bound(out.begin(), out.end(), d2,
-                                  [](double v, const Neighbor& a) { return v < a.dist2; });
-      out.insert(pos, Neighbor{pf.cast<double>(), d2});
-      if (static_cast<int>(out.size()) > k) out.pop_back();
-      full = static_cast<int>(out.size()) == k;
-      if (full) worst = out.back().dist2;
+      // Insert after equal distances (stable, as upper_bound), dropping the k-th when full.
+      int pos = full ? k - 1 : count++;
+      while (pos > 0 && best[pos - 1].d2 > d2) {
+        best[pos] = best[pos - 1];
+        --pos;
+      }
+      best[pos] = {d2, &pf};
+      full = count == k;
+      if (full) worst = best[k - 1].d2;
     }
   };
   // Offsets of the query inside its cell, for lower bounds on the distance to other cells: a cell
@@ -166,6 +183,8 @@ void VoxelMap::knn(const Vec3& query, int k, double max_radius, std::vector<Neig
     if (full && worst <= bound * bound) break;
     if (bound >= max_radius) break;
   }
+  out.resize(static_cast<std::size_t>(count));
+  for (int i = 0; i < count; ++i) out[static_cast<std::size_t>(i)] = {best[i].p->cast<double>(), best[i].d2};
 }
 
 std::vector<Vec3> VoxelMap::points() const {
@@ -206,35 +225,56 @@ std::vector<Vec3> voxelDownsample(const std::vector<Vec3>& points, double voxel)
     return out;
   }
   const double inv = 1.0 / voxel;
-  // Open addressing with linear probing in buffers kept per thread: a fresh std::unordered_map per
+  // Open addressing with linear probing in a table kept per thread: a fresh std::unordered_map per
   // scan (bucket array + one node per voxel) cost more than the rest of the scan's preprocessing.
-  thread_local std::vector<std::uint64_t> keys;
-  thread_local std::vector<std::uint32_t> slots;
-  thread_local std::vector<std::uint32_t> count;
-  std::size_t cap = 16;
-  while (cap < 2 * points.size()) cap <<= 1;
+  // The table is sized from the previous call's voxel count (grown when half full), not from the
+  // number of points: a table 4x larger than needed spread the probes over cold cache lines.
+  struct Entry {
+    std::uint64_t key;
+    std::uint32_t index;  // into out, kEmpty when free
+  };
   constexpr std::uint32_t kEmpty = std::numeric_limits<std::uint32_t>::max();
-  keys.resize(cap);
-  slots.assign(cap, kEmpty);
+  thread_local std::vector<Entry> table;
+  thread_local std::vector<std::uint32_t> count;
+  thread_local std::vector<std::uint64_t> vkeys;  // key of out[i]
+  thread_local std::size_t last_voxels = 0;
+  auto reset = [&](std::size_t want) {
+    std::size_t cap = 1024;
+    while (cap < 2 * want) cap <<= 1;
+    table.assign(cap, Entry{0, kEmpty});
+  };
+  reset(std::min(points.size(), std::max<std::size_t>(last_voxels, 512)));
+  std::size_t mask = table.size() - 1;
   count.clear();
-  out.reserve(points.size() / 4 + 16);
-  const std::size_t mask = cap - 1;
+  vkeys.clear();
+  out.reserve(std::min(points.size(), last_voxels + last_voxels / 4 + 16));
+  auto hashOf = [](std::uint64_t key) { return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ULL) >> 20); };
   for (const Vec3& p : points) {
     if (!p.allFinite()) continue;
     const std::uint64_t key = VoxelMap::packKey(floorDiv(p.x(), inv), floorDiv(p.y(), inv), floorDiv(p.z(), inv));
-    std::size_t h = static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ULL) >> 20) & mask;
-    while (slots[h] != kEmpty && keys[h] != key) h = (h + 1) & mask;
-    if (slots[h] == kEmpty) {
-      keys[h] = key;
-      slots[h] = static_cast<std::uint32_t>(out.size());
-      out.push_back(p);
-      count.push_back(1);
-    } else {
-      out[slots[h]] += p;
-      ++count[slots[h]];
+    std::size_t h = hashOf(key) & mask;
+    while (table[h].index != kEmpty && table[h].key != key) h = (h + 1) & mask;
+    if (table[h].index != kEmpty) {
+      out[table[h].index] += p;
+      ++count[table[h].index];
+      continue;
+    }
+    table[h] = {key, static_cast<std::uint32_t>(out.size())};
+    out.push_back(p);
+    count.push_back(1);
+    vkeys.push_back(key);
+    if (2 * out.size() > table.size()) {  // grow: re-insert the voxels found so far
+      reset(2 * out.size());
+      mask = table.size() - 1;
+      for (std::size_t i = 0; i < out.size(); ++i) {
+        std::size_t g = hashOf(vkeys[i]) & mask;
+        while (table[g].index != kEmpty) g = (g + 1) & mask;
+        table[g] = {vkeys[i], static_cast<std::uint32_t>(i)};
+      }
     }
   }
   for (std::size_t i = 0; i < out.size(); ++i) out[i] /= count[i];
+  last_voxels = out.size();
   return out;
 }
 

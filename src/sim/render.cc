@@ -118,6 +118,7 @@ RenderedImage Renderer::render(const std::vector<Pose>& poses, std::uint64_t see
   RenderedImage out;
   out.bgr.create(H, W, CV_8UC3);
   out.crack_mask = cv::Mat::zeros(H, W, CV_8UC1);
+  out.crack_coverage = cv::Mat::zeros(H, W, CV_8UC1);
   const Pose& T_mid = poses[poses.size() / 2];
   const Mat3 R_mid = T_mid.linear();
   const Vec3 o_mid = T_mid.translation();
@@ -156,6 +157,7 @@ RenderedImage Renderer::render(const std::vector<Pose>& poses, std::uint64_t see
       for (int y = r0; y < r1; ++y) {
         auto* row = out.bgr.ptr<cv::Vec3b>(y);
         auto* mrow = out.crack_mask.ptr<std::uint8_t>(y);
+        auto* crow = out.crack_coverage.ptr<std::uint8_t>(y);
         for (int x = 0; x < W; ++x) {
           const CentreSample& c = at(x, y);
           bool ss = S > 1;
@@ -176,6 +178,7 @@ RenderedImage Renderer::render(const std::vector<Pose>& poses, std::uint64_t see
           }
           Vec3 L = Vec3::Zero();
           bool crack = false;
+          int crack_hits = 0;
           if (!ss) {
             L = c.hit ? radiance(scene_, light_, c.h, c.d, nullptr) : kSky;
           } else {
@@ -192,6 +195,7 @@ RenderedImage Renderer::render(const std::vector<Pose>& poses, std::uint64_t see
                 bool cr = false;
                 L += shade(ray, &cr);
                 crack |= cr;
+                crack_hits += cr ? 1 : 0;
               }
             L /= static_cast<double>(S * S);
             local_rays += static_cast<std::uint64_t>(S * S);
@@ -199,6 +203,7 @@ RenderedImage Renderer::render(const std::vector<Pose>& poses, std::uint64_t see
           }
           if (crack) {
             mrow[x] = 255;
+            crow[x] = static_cast<std::uint8_t>(std::lround(255.0 * crack_hits / (S * S)));
             ++local_crack;
           }
           const std::uint64_t hn = hashCombine(seed ^ 0x6E6F697365ULL, (static_cast<std::uint64_t>(y) << 32) | static_cast<std::uint64_t>(x));

@@ -1,7 +1,8 @@
 #pragma once
 // Camera renderer: ray casting through the distorted camera model with (adaptive) supersampling,
 // Lambertian shading (directional light + ambient + a head light on the rig), exposure noise,
-// optional defocus and motion blur, and the ground-truth crack mask from the same supersamples.
+// optional defocus and motion blur, and the ground-truth crack mask (any supersample) and crack
+// coverage (fraction of supersamples) from the same supersamples.
 #include <cstdint>
 #include <opencv2/core.hpp>
 #include <vector>
@@ -22,6 +23,9 @@ struct RenderStats {
 struct RenderedImage {
   cv::Mat bgr;         ///< 8UC3, sRGB
   cv::Mat crack_mask;  ///< 8UC1, 255 where a supersample of the pixel footprint hit a crack
+  /// 8UC1, the fraction of the pixel's supersamples that hit a crack (0..255): the sub-pixel
+  /// ground truth (a crack edge crossing the pixel gives its covered fraction, not 255).
+  cv::Mat crack_coverage;
   RenderStats stats;
 };
 

@@ -39,6 +39,49 @@ struct Fixture {
   }
 };
 
+TEST(Render, CoverageIsTheCrackFractionOfThePixel) {
+  Fixture f;
+  const Renderer r(*f.scene, f.cam, f.spec->rig, f.spec->light);
+  const Pose T = topDownCamera();
+  const RenderedImage img = r.render({T}, 5);
+  ASSERT_EQ(img.crack_coverage.size(), img.crack_mask.size());
+  // Coverage is non-zero exactly on the mask, and below 255 on most mask pixels (the cracks here
+  // are narrower than a pixel).
+  cv::Mat cov_nz = img.crack_coverage > 0;
+  EXPECT_EQ(cv::countNonZero(cov_nz != img.crack_mask), 0);
+  const int n = cv::countNonZero(img.crack_mask);
+  ASSERT_GT(n, 50);
+  EXPECT_LT(cv::countNonZero(img.crack_coverage == 255), n / 2);
+  // Independent check: the fraction of a 16x16 grid of rays over the pixel that hit a crack, by the
+  // brute-force distance to the draped polylines, matches the coverage within the sampling error
+  // of the renderer's supersamples.
+  const int S = std::max(1, f.spec->rig.supersampling);
+  double sum_err = 0;
+  int checked = 0;
+  for (int y = 0; y < img.crack_mask.rows; y += 1)
+    for (int x = 0; x < img.crack_mask.cols; ++x) {
+      if (!img.crack_mask.at<std::uint8_t>(y, x) || checked >= 200) continue;
+      int on = 0;
+      for (int b = 0; b < 16; ++b)
+        for (int a = 0; a < 16; ++a) {
+          const Vec3 d = T.linear() * r.rayCamera(x - 0.5 + (a + 0.5) / 16, y - 0.5 + (b + 0.5) / 16);
+          const auto hit = f.scene->raycast({T.translation(), d});
+          if (!hit) continue;
+          for (std::size_t k = 0; k < f.scene->cracks().size(); ++k)
+            if (f.scene->signedDistanceToCrack(hit->p_world, static_cast<int>(k)) <= 0) {
+              ++on;
+              break;
+            }
+        }
+      const double truth = on / 256.0, cov = img.crack_coverage.at<std::uint8_t>(y, x) / 255.0;
+      sum_err += std::abs(truth - cov);
+      EXPECT_LT(std::abs(truth - cov), 2.5 / S + 0.05) << "pixel " << x << "," << y;
+      ++checked;
+    }
+  ASSERT_GT(checked, 50);
+  EXPECT_LT(sum_err / checked, 1.0 / S);  // mean error of a stratified estimate with S^2 samples
+}
+
 TEST(Render, MaskPixelsLieOnCracks) {
   Fixture f;
   const Renderer r(*f.scene, f.cam, f.spec->rig, f.spec->light);

@@ -123,6 +123,7 @@ SimulationSummary simulate(const SceneSpec& spec_in, const SimulateOptions& opt)
     writer = io::openFolderWriter(sum.recording_path, wopt);
   }
   if (opt.write_masks && n_images > 0) ensureDirectory((out / "masks").string());
+  if (opt.write_coverage && n_images > 0) ensureDirectory((out / "masks_coverage").string());
 
   const CameraModel cam = calib.camera;
   sum.image_width = cam.width;
@@ -172,6 +173,10 @@ SimulationSummary simulate(const SceneSpec& spec_in, const SimulateOptions& opt)
         const std::string name = (out / "masks" / (formatStampSeconds6(e.stamp) + ".png")).string();
         if (!cv::imwrite(name, img.crack_mask)) throw std::runtime_error("cannot write mask " + name);
       }
+      if (opt.write_coverage) {
+        const std::string name = (out / "masks_coverage" / (formatStampSeconds6(e.stamp) + ".png")).string();
+        if (!cv::imwrite(name, img.crack_coverage)) throw std::runtime_error("cannot write coverage mask " + name);
+      }
       cam_poses.push_back({e.stamp, traj.T_world_camera(t)});
       ++sum.images;
     }
@@ -181,6 +186,7 @@ SimulationSummary simulate(const SceneSpec& spec_in, const SimulateOptions& opt)
   writer->close();
   note(sum.recording_path);
   if (opt.write_masks && n_images > 0) note(out / "masks");
+  if (opt.write_coverage && n_images > 0) note(out / "masks_coverage");
 
   // Ground-truth trajectories: body (IMU) at the IMU samples, camera at the image stamps.
   std::vector<StampedPose> body;

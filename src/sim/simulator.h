@@ -20,6 +20,7 @@ struct SimulateOptions {
   double image_scale = 0;               ///< > 0: overrides rig.image_scale
   double camera_rate_hz = 0;            ///< [Hz] > 0: overrides rig.camera_rate_hz (fewer frames, faster)
   bool write_masks = true;              ///< masks/<stamp>.png per image
+  bool write_coverage = false;          ///< masks_coverage/<stamp>.png: crack fraction of each pixel (0..255)
   double station_spacing_mm = 10.0;     ///< [mm] reference stations along each crack
   bool write_images = true;             ///< false: LiDAR + IMU only (images are neither rendered nor written)
   ProgressCallback progress;            ///< (done, total) over images + sweeps
