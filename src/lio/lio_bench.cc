@@ -1,10 +1,12 @@
 // Benchmark / diagnostics of the odometry on the analytic room scene (not a test: prints figures).
-// Usage: lio_bench [duration_s] [scan_voxel_m] [map_voxel_m] [azimuth_steps] [noise 0|1]
+// Usage: lio_bench [duration_s] [scan_voxel_m|close] [map_voxel_m] [azimuth_steps] [noise 0|1]
+//   "close": the pipeline's close-range options (lio::closeRangeOptions), as shipped.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <random>
+#include <string>
 
 #include <sys/resource.h>
 
@@ -17,13 +19,16 @@ using namespace crackscan::lio;
 
 int main(int argc, char** argv) {
   const double duration = argc > 1 ? std::atof(argv[1]) : 5.0;
-  LioOptions o;
-  if (argc > 2) o.scan_voxel_m = std::atof(argv[2]);
-  if (argc > 3) o.map_voxel_m = std::atof(argv[3]);
-  o.map_cell_m = std::max(o.map_cell_m, 3 * o.map_voxel_m);
-  o.plane_max_neighbor_m = std::max(o.plane_max_neighbor_m, 5 * o.map_voxel_m);
-  o.plane_threshold_m = std::max(o.plane_threshold_m, o.map_voxel_m);
-  o.plane_min_spread_m = 0.25 * o.map_voxel_m;
+  const bool close = argc > 2 && std::string(argv[2]) == "close";
+  LioOptions o = close ? closeRangeOptions() : LioOptions{};
+  if (!close) {
+    if (argc > 2) o.scan_voxel_m = std::atof(argv[2]);
+    if (argc > 3) o.map_voxel_m = std::atof(argv[3]);
+    o.map_cell_m = std::max(o.map_cell_m, 3 * o.map_voxel_m);
+    o.plane_max_neighbor_m = std::max(o.plane_max_neighbor_m, 5 * o.map_voxel_m);
+    o.plane_threshold_m = std::max(o.plane_threshold_m, o.map_voxel_m);
+    o.plane_min_spread_m = 0.25 * o.map_voxel_m;
+  }
   if (const char* e = std::getenv("LIO_SPREAD")) o.plane_min_spread_m = std::atof(e);
   if (const char* e = std::getenv("LIO_KNN")) o.knn = std::atoi(e);
   if (const char* e = std::getenv("LIO_MAX_POINTS")) o.max_update_points = std::atoi(e);
@@ -32,6 +37,8 @@ int main(int argc, char** argv) {
   if (const char* e = std::getenv("LIO_ITERS")) o.max_iterations = std::atoi(e);
   if (const char* e = std::getenv("LIO_CELL")) o.map_cell_m = std::atof(e);
   if (const char* e = std::getenv("LIO_RESEARCH")) o.research_trans_m = std::atof(e);
+  std::printf("options: %s, scan voxel %.3f m, map voxel %.3f m, cell %.3f m, knn %d, update points %d\n",
+              close ? "close-range" : "custom", o.scan_voxel_m, o.map_voxel_m, o.map_cell_m, o.knn, o.max_update_points);
   synthetic::RigSpec rig;
   rig.T_imu_lidar = synthetic::referenceTimuLidar();
   if (argc > 4) rig.azimuth_steps = std::atoi(argv[4]);

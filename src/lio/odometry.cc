@@ -199,12 +199,13 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   intens.reserve(pts.capacity());
   const double scan_rel = rel(scan.stamp);
   double t_min = std::numeric_limits<double>::infinity(), t_max = -t_min;
+  const double blind2 = o_.blind_m * o_.blind_m, max_range2 = o_.max_range_m * o_.max_range_m;
   for (std::size_t i = 0; i < scan.points.size(); i += static_cast<std::size_t>(o_.point_stride)) {
     const LidarPoint& lp = scan.points[i];
     const Vec3 p(lp.x, lp.y, lp.z);
     if (!p.allFinite()) continue;
-    const double r = p.norm();
-    if (r < o_.blind_m || r > o_.max_range_m) continue;
+    const double r2 = p.squaredNorm();
+    if (r2 < blind2 || r2 > max_range2) continue;
     const double t = scan_rel + (scan.has_point_times ? static_cast<double>(lp.time_offset) : 0.0);
     pts.push_back(p);
     times.push_back(t);

@@ -71,6 +71,19 @@ void LioOptions::Check() const {
   require(dense_stride >= 1, "dense_stride", "must be >= 1");
 }
 
+LioOptions closeRangeOptions() {
+  LioOptions o;
+  o.scan_voxel_m = 0.05;
+  o.map_voxel_m = 0.05;
+  o.map_cell_m = 0.25;
+  o.knn = 8;
+  o.max_update_points = 5000;
+  o.plane_max_neighbor_m = 0.3;
+  o.plane_threshold_m = 0.015;
+  o.plane_min_spread_m = 0.0125;
+  return o;
+}
+
 LioOptions loadLioOptions(const std::string& path, const LioOptions& base) {
   YAML::Node root;
   try {

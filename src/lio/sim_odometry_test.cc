@@ -78,19 +78,9 @@ double durationFromEnv(double fallback) {
   return e ? std::atof(e) : fallback;
 }
 
-// Options for this scene: the slab is mostly inside the 0.5 m blind zone, so the update leans on
-// the ground and walls 1-5 m away, where XT32 rings are 2-11 cm apart: 5 cm map voxels and a
-// tight plane threshold (slab edges are 8 cm apart).
-LioOptions walkwayOptions() {
-  LioOptions o;
-  o.scan_voxel_m = 0.05;
-  o.map_voxel_m = 0.05;
-  o.map_cell_m = 0.15;
-  o.plane_max_neighbor_m = 0.3;
-  o.plane_threshold_m = 0.015;
-  o.plane_min_spread_m = 0.0125;
-  return o;
-}
+// The pipeline's close-range options: the slab is mostly inside the 0.5 m blind zone, so the
+// update leans on the ground and walls 1-5 m away, where XT32 rings are 2-11 cm apart.
+LioOptions walkwayOptions() { return closeRangeOptions(); }
 
 TEST(SimOdometry, WalkwaySlabNoisy) {
   const char* cfg = std::getenv("CRACKSCAN_LIO_SIM_CONFIG");
@@ -98,15 +88,18 @@ TEST(SimOdometry, WalkwaySlabNoisy) {
   print("walkway-slab, noisy, 5 cm options", r);
   EXPECT_EQ(r.res.report.skipped_before_imu + r.res.report.skipped_after_imu, 0u);
   EXPECT_EQ(r.res.report.scans_updated + 1, r.res.scans.size());
-  EXPECT_LT(r.lidar.ate_raw.rmse_m, 0.01);
-  EXPECT_LT(r.lidar.ate_aligned.rmse_m, 0.005);
-  EXPECT_LT(r.imu.ate_raw.rmse_m, 0.01);
+  // Measured 1.0 / 0.7 / 1.0 mm (5 nearest neighbours and 10 000 points: 3.0 / 2.2 / 3.0 mm).
+  EXPECT_LT(r.lidar.ate_raw.rmse_m, 0.004);
+  EXPECT_LT(r.lidar.ate_aligned.rmse_m, 0.002);
+  EXPECT_LT(r.imu.ate_raw.rmse_m, 0.004);
 }
 
 TEST(SimOdometry, WalkwaySlabNoiseFree) {
   const SimRun r = runWalkway(durationFromEnv(8.0), walkwayOptions(), true);
   print("walkway-slab, noise-free, 5 cm options", r);
-  EXPECT_LT(r.lidar.ate_raw.rmse_m, 0.02);  // measured 14 mm at 6 s: worse than noisy, not understood yet
+  // Measured 3.7 mm (14.5 mm with 5 neighbours: the perfect rings of a noise-free static start
+  // gave even fewer valid planes); still worse than the noisy run.
+  EXPECT_LT(r.lidar.ate_raw.rmse_m, 0.008);
 }
 
 // The 2 cm defaults on this scene: reported, not a pass criterion (known gap, docs/odometry.md).

@@ -249,17 +249,35 @@ std::vector<Vec3> voxelDownsample(const std::vector<Vec3>& points, double voxel)
   vkeys.clear();
   out.reserve(std::min(points.size(), last_voxels + last_voxels / 4 + 16));
   auto hashOf = [](std::uint64_t key) { return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ULL) >> 20); };
+  // A sweep revisits the voxels of the previous columns (one column of 32 rings, then the next a
+  // fraction of a degree on): a small direct-mapped cache of recent voxels (4 KB, stays in L1)
+  // answers most points before the table, whose lines are mostly cache misses.
+  constexpr std::size_t kRecent = 256;
+  Entry recent[kRecent];
+  for (auto& e : recent) e = {0, kEmpty};
+  std::uint32_t last_index = kEmpty;
   for (const Vec3& p : points) {
     if (!p.allFinite()) continue;
     const std::uint64_t key = VoxelMap::packKey(floorDiv(p.x(), inv), floorDiv(p.y(), inv), floorDiv(p.z(), inv));
-    std::size_t h = hashOf(key) & mask;
-    while (table[h].index != kEmpty && table[h].key != key) h = (h + 1) & mask;
-    if (table[h].index != kEmpty) {
-      out[table[h].index] += p;
-      ++count[table[h].index];
+    const std::size_t hk = hashOf(key);
+    Entry& r = recent[hk & (kRecent - 1)];
+    if (r.index != kEmpty && r.key == key) {
+      out[r.index] += p;
+      ++count[r.index];
       continue;
     }
-    table[h] = {key, static_cast<std::uint32_t>(out.size())};
+    std::size_t h = hk & mask;
+    while (table[h].index != kEmpty && table[h].key != key) h = (h + 1) & mask;
+    if (table[h].index != kEmpty) {
+      last_index = table[h].index;
+      r = {key, last_index};
+      out[last_index] += p;
+      ++count[last_index];
+      continue;
+    }
+    last_index = static_cast<std::uint32_t>(out.size());
+    table[h] = {key, last_index};
+    r = {key, last_index};
     out.push_back(p);
     count.push_back(1);
     vkeys.push_back(key);

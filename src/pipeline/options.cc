@@ -189,16 +189,7 @@ void ReportOptions::Check() const {
   require(gt_width_threshold_mm >= 0, "gt_width_threshold_mm", "must be >= 0 [mm]");
 }
 
-lio::LioOptions PipelineOptions::defaultOdometryOptions() {
-  lio::LioOptions o;
-  o.scan_voxel_m = 0.05;
-  o.map_voxel_m = 0.05;
-  o.map_cell_m = 0.15;
-  o.plane_max_neighbor_m = 0.3;
-  o.plane_threshold_m = 0.015;
-  o.plane_min_spread_m = 0.0125;
-  return o;
-}
+lio::LioOptions PipelineOptions::defaultOdometryOptions() { return lio::closeRangeOptions(); }
 
 void PipelineOptions::Check() const {
   auto run = [](const char* section, auto&& f) {

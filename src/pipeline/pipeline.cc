@@ -175,8 +175,6 @@ void countMasks(const cv::Mat& pred, const cv::Mat& gt, int tol, PixelCounts* st
   tolerant->fn += cv::countNonZero(g) - tp_g;
 }
 
-std::string f3(double v) { return std::isfinite(v) ? fmt::format("{:.3f}", v) : "-"; }
-std::string f1(double v) { return std::isfinite(v) ? fmt::format("{:.1f}", v) : "-"; }
 
 class Runner {
  public:
