@@ -236,7 +236,11 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   if (scan.has_point_times && !segs.empty()) {
     // Segment of each point: the last with t0 <= t (the first for earlier points). Sweeps are
     // nearly time-ordered, so the previous point's segment is checked before a binary search.
-    std::size_t seg = 0;
+    std::size_t seg = 0, prepared = segs.size();
+    // Per segment the chain R_li Re^T (R_j exp([w tau]x) q + p_j(tau) - p_e) - R_li t_il is folded
+    // into A q' + b0 + tau bv + tau^2 ba, so a point costs two matrix products instead of four.
+    Mat3 A = Mat3::Identity();
+    Vec3 b0 = Vec3::Zero(), bv = Vec3::Zero(), ba = Vec3::Zero();
     auto holds = [&](std::size_t k, double t) {
       return (k == 0 || segs[k].t0 <= t) && (k + 1 == segs.size() || t < segs[k + 1].t0);
     };
@@ -251,10 +255,16 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
         }
       }
       const Segment& sg = segs[seg];
+      if (prepared != seg) {
+        const Mat3 C = R_li * Re_T;
+        A = C * sg.R;
+        b0 = C * (sg.p - pe) - R_li * t_il;
+        bv = C * sg.v;
+        ba = 0.5 * (C * sg.a_world);
+        prepared = seg;
+      }
       const double tau = times[i] - sg.t0;
-      const Vec3 pj = sg.p + sg.v * tau + 0.5 * sg.a_world * tau * tau;
-      const Vec3 p_imu_end = Re_T * (sg.R * rotateByExp(sg.w * tau, R_il * pts[i] + t_il) + pj - pe);
-      pts[i] = R_li * (p_imu_end - t_il);
+      pts[i] = A * rotateByExp(sg.w * tau, R_il * pts[i] + t_il) + b0 + tau * bv + (tau * tau) * ba;
     }
   }
 
@@ -304,11 +314,15 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
 
   if (o_.keep_dense_points) {
     const std::size_t stride = static_cast<std::size_t>(o_.dense_stride);
-    out.dense.p_world.reserve(pts.size() / stride + 1);
-    for (std::size_t i = 0; i < pts.size(); i += stride) {
-      out.dense.p_world.push_back((R_wl * pts[i] + t_wl).cast<float>());
-      out.dense.intensity.push_back(intens[i]);
-      out.dense.time_s.push_back(toSeconds(t_origin_) + times[i]);
+    const std::size_t m = (pts.size() + stride - 1) / stride;
+    out.dense.p_world.resize(m);
+    out.dense.intensity.resize(m);
+    out.dense.time_s.resize(m);
+    const double t0 = toSeconds(t_origin_);
+    for (std::size_t k = 0, i = 0; k < m; ++k, i += stride) {
+      out.dense.p_world[k] = (R_wl * pts[i] + t_wl).cast<float>();
+      out.dense.intensity[k] = intens[i];
+      out.dense.time_s[k] = t0 + times[i];
     }
   }
 

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+
 #include <random>
 
 namespace crackscan::lio {
@@ -57,6 +60,35 @@ TEST(FitPlane, FromNeighbors) {
   ASSERT_TRUE(pl.has_value());
   EXPECT_NEAR(std::abs(pl->normal.z()), 1.0, 1e-12);
   EXPECT_NEAR(pl->signedDistance(Vec3(5, 5, 3)) * pl->normal.z(), 2.0, 1e-12);
+}
+
+
+TEST(SymmetricEigen, MatchesIterativeSolver) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  for (int trial = 0; trial < 500; ++trial) {
+    // Covariances of thin point sets (as the plane fit sees) and random ones.
+    Mat3 Q = Eigen::Quaterniond(nd(rng), nd(rng), nd(rng), nd(rng)).normalized().toRotationMatrix();
+    const double thin = trial % 2 ? 1e-6 : 1.0;
+    const Vec3 lam(thin * std::abs(nd(rng)), 0.5 + std::abs(nd(rng)), 2.0 + std::abs(nd(rng)));
+    const Mat3 C = Q * lam.asDiagonal() * Q.transpose() * 1e-3;
+    Eigen::SelfAdjointEigenSolver<Mat3> es(C);
+    const Vec3 ev = symmetricEigenvalues(C);
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(ev(i), es.eigenvalues()(i), 1e-12) << trial;
+    const Vec3 v = eigenvectorOf(C, ev(0));
+    EXPECT_NEAR(v.norm(), 1.0, 1e-12);
+    EXPECT_NEAR(std::abs(v.dot(es.eigenvectors().col(0))), 1.0, 1e-9) << trial;
+  }
+  // Repeated eigenvalues and the identity do not produce NaN.
+  const Vec3 e = symmetricEigenvalues(Mat3::Identity() * 2.0);
+  EXPECT_NEAR(e(0), 2.0, 1e-12);
+  EXPECT_NEAR(e(2), 2.0, 1e-12);
+  EXPECT_TRUE(eigenvectorOf(Mat3::Identity(), 1.0).allFinite());
+  // A double smallest eigenvalue is where acos is ill-conditioned (~1e-8 relative); the plane fit
+  // rejects such neighbourhoods anyway (ev1 >= 4 ev0).
+  EXPECT_TRUE(symmetricEigenvalues(Vec3(1, 1, 3).asDiagonal().toDenseMatrix()).isApprox(Vec3(1, 1, 3), 1e-7));
+  // A double largest one keeps the smallest exact (cos is flat at pi).
+  EXPECT_NEAR(symmetricEigenvalues(Vec3(1e-6, 2, 2).asDiagonal().toDenseMatrix())(0), 1e-6, 1e-14);
 }
 
 }  // namespace
