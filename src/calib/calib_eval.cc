@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <random>
 #include <string>
@@ -132,7 +133,7 @@ int simEval(const std::string& dir, int trials, const std::string& preset) {
   const io::Recording rec = io::readRecording(dir + "/recording.bag");
   const Trajectory traj = io::readTum(dir + "/gt_body.tum");
   MapFrameOptions mo;
-  mo.frames = 3;
+  mo.frames = std::getenv("CALIB_FRAMES") ? std::atoi(std::getenv("CALIB_FRAMES")) : 3;
   mo.voxel_m = 0.005;
   MapFramesReport rep;
   auto frames = buildMapFrames(rec, traj, truth, mo, &rep);
@@ -143,6 +144,16 @@ int simEval(const std::string& dir, int trials, const std::string& preset) {
   o.starts = 2;
   o.max_points_per_frame = 15000;
   o.blur_sigmas_px = {4.0, 2.0, 1.0};
+  if (const char* e = std::getenv("CALIB_BLUR")) {  // e.g. "16,8,4,2,1"
+    o.blur_sigmas_px.clear();
+    for (std::string t, s = e; !s.empty();) {
+      const auto comma = s.find(',');
+      t = s.substr(0, comma);
+      o.blur_sigmas_px.push_back(std::stod(t));
+      s = comma == std::string::npos ? "" : s.substr(comma + 1);
+    }
+  }
+  if (const char* e = std::getenv("CALIB_STARTS")) o.starts = std::atoi(e);
   o.reference_visibility = true;
   NidCalibrator c(frames, truth.camera, truth.T_lidar_camera, o);
   std::printf("NID at the truth %.5f\n", c.evaluate(truth.T_lidar_camera).nid);
@@ -156,8 +167,10 @@ int simEval(const std::string& dir, int trials, const std::string& preset) {
     results.push_back(t);
     er.push_back(rotationDifferenceDeg(t.T_lidar_camera, truth.T_lidar_camera));
     et.push_back(translationDifferenceM(t.T_lidar_camera, truth.T_lidar_camera));
-    std::printf("  trial: NID %.5f -> %.5f (truth %.5f), %d evaluations, error %.4f deg %.2f mm\n", t.nid_initial,
-                t.nid_final, ck.evaluate(truth.T_lidar_camera).nid, t.evaluations, er.back(), 1000 * et.back());
+    const NidEvaluation at_result = ck.evaluate(t.T_lidar_camera), at_truth = ck.evaluate(truth.T_lidar_camera);
+    std::printf("  trial: NID %.5f -> %.5f (truth %.5f), points %zu (truth %zu), %d evaluations, error %.4f deg %.2f mm\n",
+                t.nid_initial, t.nid_final, at_truth.nid, at_result.points, at_truth.points, t.evaluations, er.back(),
+                1000 * et.back());
   }
   struct {
     std::vector<LidarCameraResult> trials;
