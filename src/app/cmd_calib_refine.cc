@@ -36,7 +36,7 @@ void writePng(const std::string& path, const cv::Mat& img, int max_width) {
 struct LidarCameraArgs {
   std::string calib, pjlab_dir, scan, image, mask, recording, trajectory, out, report;
   std::string trajectory_frame = "imu", tum_order = "xyzw", truth;
-  int frames = 6, max_points = 60000, starts = 5, bins = 32, min_points = 300, trials = 0, overlay_width = 1280, overlay_frames = 3;
+  int frames = 6, max_points = 60000, starts = 5, carry = 3, bins = 32, min_points = 300, trials = 0, overlay_width = 1280, overlay_frames = 3;
   double window = 1.0, voxel = 0.005, image_scale = 1.0, trial_deg = 1.0, trial_m = 0.05;
   double start_deg = 1.0, start_m = 0.03;
   std::vector<double> blur{6.0, 3.0, 1.0};
@@ -125,6 +125,7 @@ void runLidarCamera(const LidarCameraArgs& a) {
   o.occlusion = !a.no_occlusion;
   o.reference_visibility = a.reference_visibility;
   o.starts = a.starts;
+  o.carry = a.carry;
   o.start_rotation_deg = a.start_deg;
   o.start_translation_m = a.start_m;
   o.seed = a.seed;
@@ -339,6 +340,8 @@ void addCalibRefineCommands(CLI::App& calib) {
   lc->add_option("--max-points", a.max_points, "random subset of points kept per frame")->capture_default_str();
   lc->add_option("--min-points", a.min_points, "frames with fewer projected points are skipped")->capture_default_str();
   lc->add_option("--starts", a.starts, "multi-start: the guess plus N-1 perturbed starts")->capture_default_str();
+  lc->add_option("--carry", a.carry, "the best N coarse results are each refined through the finer levels")
+      ->capture_default_str();
   lc->add_option("--start-deg", a.start_deg, "perturbation of the extra starts [deg]")->capture_default_str();
   lc->add_option("--start-m", a.start_m, "perturbation of the extra starts [m]")->capture_default_str();
   lc->add_flag("--no-occlusion", a.no_occlusion, "do not z-buffer the projected points");

@@ -154,6 +154,7 @@ int simEval(const std::string& dir, int trials, const std::string& preset) {
     }
   }
   if (const char* e = std::getenv("CALIB_STARTS")) o.starts = std::atoi(e);
+  if (const char* e = std::getenv("CALIB_CARRY")) o.carry = std::atoi(e);
   o.reference_visibility = true;
   NidCalibrator c(frames, truth.camera, truth.T_lidar_camera, o);
   std::printf("NID at the truth %.5f\n", c.evaluate(truth.T_lidar_camera).nid);

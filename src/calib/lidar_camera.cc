@@ -68,6 +68,7 @@ void LidarCameraOptions::check() const {
   if (!(fov_margin >= 0)) bad("fov_margin", "must be >= 0");
   if (max_points_per_frame < static_cast<std::size_t>(min_points)) bad("max_points_per_frame", "must be >= min_points");
   if (starts < 1) bad("starts", "must be >= 1");
+  if (carry < 1) bad("carry", "must be >= 1");
   if (!(start_rotation_deg >= 0) || !(start_translation_m >= 0)) bad("start_rotation_deg/start_translation_m", "must be >= 0");
   if (!(simplex_rotation_deg > 0) || !(simplex_translation_m > 0)) bad("simplex_rotation_deg/simplex_translation_m", "must be > 0");
 }
@@ -269,9 +270,10 @@ LidarCameraResult NidCalibrator::refine(const Pose& T_initial) const {
     return poseAt(base, out.x);
   };
 
-  // Coarsest level: every start; keep the best.
+  // Coarsest level: every start.
   Pose best = T_initial;
   double best_f = std::numeric_limits<double>::infinity();
+  std::vector<std::pair<double, Pose>> coarse;
   for (int s = 0; s < options_.starts; ++s) {
     StartResult sr;
     sr.T_start = s == 0 ? T_initial
@@ -282,16 +284,29 @@ LidarCameraResult NidCalibrator::refine(const Pose& T_initial) const {
     sr.nid = nm.f;
     sr.evaluations = nm.evaluations;
     if (nm.f < best_f) best_f = nm.f, best = sr.T_final;
+    coarse.emplace_back(nm.f, sr.T_final);
     r.starts.push_back(sr);
   }
-  // Finer levels from the best start, with a smaller simplex.
+  // Finer levels, with a smaller simplex each, from the best `carry` coarse results.
+  std::stable_sort(coarse.begin(), coarse.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  const std::size_t carried = std::min(coarse.size(), static_cast<std::size_t>(options_.carry));
   double scale = 1.0;
-  for (int level = 1; level < levels(); ++level) {
-    scale *= 0.5;
-    NelderMeadResult nm;
-    best = runLevel(best, level, scale, nm);
+  bool have = false;
+  for (std::size_t c = 0; c < carried; ++c) {
+    Pose T = coarse[c].second;
+    scale = 1.0;
+    for (int level = 1; level < levels(); ++level) {
+      scale *= 0.5;
+      NelderMeadResult nm;
+      T = runLevel(T, level, scale, nm);
+    }
+    const NidEvaluation e = evaluate(T);
+    if (!have || e.nid < r.final_evaluation.nid) {
+      r.final_evaluation = e;
+      best = T;
+      have = true;
+    }
   }
-  r.final_evaluation = evaluate(best);
   if (r.final_evaluation.nid > r.nid_initial) {
     // The coarse levels led away from a better fine-level basin: refine the guess itself too.
     NelderMeadResult nm;

@@ -44,6 +44,11 @@ struct LidarCameraOptions {
   bool reference_visibility = false;
   std::size_t max_points_per_frame = 60000;  ///< random subset kept after the field-of-view cut (cost per evaluation)
   int starts = 5;                  ///< multi-start: the initial guess plus starts-1 perturbed copies (coarsest level)
+  /// The best `carry` coarse results are each refined through the finer levels; the lowest final
+  /// NID wins (1 = only the best coarse result, as before: a coarse minimum can sit in the wrong
+  /// fine-level basin; on the simulated demo 3 trials went from 0.96 / 4.6 / 0.09 deg to 0.54 /
+  /// 0.40 / 0.09 deg with 4 carried, docs/calibration-lidar-camera.md).
+  int carry = 3;
   double start_rotation_deg = 1.0;     ///< [deg] perturbation of the extra starts
   double start_translation_m = 0.03;   ///< [m]
   double simplex_rotation_deg = 1.0;   ///< [deg] initial simplex step (halved per finer level)
