@@ -719,6 +719,14 @@ Appearance Scene::appearance(const SurfaceHit& hit) const {
   });
   if (a.is_crack) a.lidar_reflectivity *= 0.5;
   a.albedo_rgb = (albedo * crack_factor * shadow_factor).cwiseMax(0.0).cwiseMin(1.0);
+  if (m.lidar_albedo > 0 && a.marking != MarkingKind::kMarker) {
+    // Reflectivity follows the surface's brightness (the painted shadows are light, not surface).
+    auto luminance = [](const Vec3& c) { return 0.2126 * c.x() + 0.7152 * c.y() + 0.0722 * c.z(); };
+    const double base_l = std::max(1e-6, luminance(m.albedo_rgb));
+    const double rel = luminance((albedo * crack_factor).cwiseMax(0.0).cwiseMin(1.0)) / base_l;
+    const double follow = m.lidar_reflectivity * rel;
+    a.lidar_reflectivity = std::clamp((1.0 - m.lidar_albedo) * a.lidar_reflectivity + m.lidar_albedo * follow, 0.0, 1.0);
+  }
   return a;
 }
 

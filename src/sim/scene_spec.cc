@@ -182,7 +182,7 @@ Vec3 color(const YAML::Node& n, const Ctx& c, const std::string& field) {
 MaterialSpec parseMaterial(const YAML::Node& n, const Ctx& c, const std::string& w) {
   c.allowOnly(n, w,
               {"name", "type", "albedo", "grain", "grain_mm", "stains", "stain_mm", "pores", "pore_mm", "image",
-               "mm_per_px", "lidar_reflectivity", "concrete"});
+               "mm_per_px", "lidar_reflectivity", "lidar_albedo", "concrete"});
   auto f = [&](const char* k) { return Ctx::join(w, k); };
   MaterialSpec m;
   if (!n["name"]) c.fail(f("name"), "missing");
@@ -197,7 +197,7 @@ MaterialSpec parseMaterial(const YAML::Node& n, const Ctx& c, const std::string&
   if (n[key]) m.field = c.num(n[key], f(key));
   CS_NUM("grain", grain) CS_NUM("grain_mm", grain_mm) CS_NUM("stains", stains) CS_NUM("stain_mm", stain_mm)
   CS_NUM("pores", pores) CS_NUM("pore_mm", pore_mm) CS_NUM("mm_per_px", image_mm_per_px)
-  CS_NUM("lidar_reflectivity", lidar_reflectivity)
+  CS_NUM("lidar_reflectivity", lidar_reflectivity) CS_NUM("lidar_albedo", lidar_albedo)
 #undef CS_NUM
   if (n["concrete"]) m.is_concrete = c.boolean(n["concrete"], f("concrete"));
   if (m.type == MaterialType::kImage) {
@@ -211,6 +211,7 @@ MaterialSpec parseMaterial(const YAML::Node& n, const Ctx& c, const std::string&
   if (!(m.pore_mm > 0)) c.fail(f("pore_mm"), "must be positive");
   if (m.pores < 0 || m.pores > 1) c.fail(f("pores"), "must be in [0, 1]");
   if (m.lidar_reflectivity < 0 || m.lidar_reflectivity > 1) c.fail(f("lidar_reflectivity"), "must be in [0, 1]");
+  if (m.lidar_albedo < 0 || m.lidar_albedo > 1) c.fail(f("lidar_albedo"), "must be in [0, 1]");
   return m;
 }
 

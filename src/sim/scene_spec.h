@@ -25,6 +25,10 @@ struct MaterialSpec {
   std::string image_path;             ///< image texture (type image), absolute after loading
   double image_mm_per_px = 0.5;       ///< [mm/px] image texture scale
   double lidar_reflectivity = 0.3;    ///< [0,1]
+  /// [0,1] how far the LiDAR reflectivity follows the albedo's brightness (texture, stains, pen,
+  /// cracks; not painted shadows): 0 = the default modulation (40 % of the concrete shade),
+  /// 1 = proportional to the albedo's luminance relative to the base colour.
+  double lidar_albedo = 0.0;
   bool is_concrete = true;            ///< false for clutter (ground, trolley, supports, ...)
 };
 

@@ -207,6 +207,39 @@ TEST(Scene, MarkerIsYellowAndRetroReflective) {
   EXPECT_FALSE(scene.appearance(*g).is_concrete);
 }
 
+TEST(Scene, LidarReflectivityFollowsAlbedoWhenAsked) {
+  // With lidar_albedo 1 the reflectivity tracks the albedo's brightness over the grain and stains
+  // (correlation near 1) and stays at the material's level on average; the marker keeps its
+  // retro-reflective value.
+  std::string yaml = kBoxYaml;
+  const std::string from = "{name: concrete, type: concrete}";
+  const std::string to = "{name: concrete, type: concrete, grain: 0.2, lidar_reflectivity: 0.4, lidar_albedo: 1}";
+  yaml.replace(yaml.find(from), from.size(), to);
+  Scene follow(std::make_shared<const SceneSpec>(parseSceneSpec(yaml, "unit.yaml")));
+  double sa = 0, sr = 0, saa = 0, srr = 0, sar = 0;
+  int n = 0;
+  for (int i = 0; i < 400; ++i) {
+    const Vec3 o(-0.45 + 0.0023 * i, 0.12, 1.0);  // top face, away from the crack and distractors
+    const auto h = follow.raycast({o, Vec3(0, 0, -1)});
+    ASSERT_TRUE(h);
+    const Appearance a = follow.appearance(*h);
+    const double l = 0.2126 * a.albedo_rgb.x() + 0.7152 * a.albedo_rgb.y() + 0.0722 * a.albedo_rgb.z();
+    sa += l, sr += a.lidar_reflectivity, saa += l * l, srr += a.lidar_reflectivity * a.lidar_reflectivity;
+    sar += l * a.lidar_reflectivity;
+    ++n;
+  }
+  const double corr = (sar / n - sa / n * sr / n) /
+                      std::sqrt((saa / n - sa * sa / n / n) * (srr / n - sr * sr / n / n));
+  EXPECT_GT(corr, 0.99);
+  EXPECT_NEAR(sr / n, 0.4, 0.08);
+  auto marker = follow.raycast({Vec3(-0.2, 0.0, 1.0), Vec3(0, 0, -1)});
+  EXPECT_GT(follow.appearance(*marker).lidar_reflectivity, 0.9);
+  // lidar_albedo out of range names the field.
+  std::string bad = kBoxYaml;
+  bad.replace(bad.find(from), from.size(), "{name: concrete, type: concrete, lidar_albedo: 2}");
+  expectErrorNames(std::string(bad), "lidar_albedo");
+}
+
 TEST(SceneSpec, PresetsLoadAndDrape) {
   const auto names = presetNames();
   for (const char* want : {"walkway-slab", "block", "demo"})
