@@ -27,12 +27,12 @@ light:
 
 materials:
   - {name: concrete, type: concrete, albedo: [0.60, 0.59, 0.56], grain: 0.07, grain_mm: 1.0,
-     stains: 0.12, stain_mm: 120, pores: 0.025, pore_mm: 0.7, lidar_reflectivity: 0.35}
-  - {name: steel, type: plain, albedo: [0.40, 0.41, 0.43], lidar_reflectivity: 0.5, concrete: false}
-  - {name: trolley-blue, type: plain, albedo: [0.08, 0.18, 0.45], lidar_reflectivity: 0.25, concrete: false}
+     stains: 0.12, stain_mm: 120, pores: 0.025, pore_mm: 0.7, lidar_reflectivity: 0.35, lidar_albedo: 1}
+  - {name: steel, type: plain, albedo: [0.40, 0.41, 0.43], lidar_reflectivity: 0.5, lidar_albedo: 1, concrete: false}
+  - {name: trolley-blue, type: plain, albedo: [0.08, 0.18, 0.45], lidar_reflectivity: 0.25, lidar_albedo: 1, concrete: false}
   - {name: floor, type: concrete, albedo: [0.30, 0.30, 0.30], grain: 0.12, grain_mm: 3.0, stains: 0.2,
-     stain_mm: 400, pores: 0.0, lidar_reflectivity: 0.2, concrete: false}
-  - {name: wall, type: plain, albedo: [0.8, 0.8, 0.78], lidar_reflectivity: 0.6, concrete: false}
+     stain_mm: 400, pores: 0.0, lidar_reflectivity: 0.2, lidar_albedo: 1, concrete: false}
+  - {name: wall, type: plain, albedo: [0.8, 0.8, 0.78], lidar_reflectivity: 0.6, lidar_albedo: 1, concrete: false}
 
 primitives:
   - {name: cube, type: box, center: [0.0, 0.0, 0.70], size: [0.30, 0.30, 0.30], material: concrete, object: true}

@@ -31,17 +31,17 @@ light:
 
 materials:
   - {name: concrete, type: concrete, albedo: [0.58, 0.57, 0.54], grain: 0.07, grain_mm: 1.2,
-     stains: 0.15, stain_mm: 180, pores: 0.02, pore_mm: 0.8, lidar_reflectivity: 0.35}
+     stains: 0.15, stain_mm: 180, pores: 0.02, pore_mm: 0.8, lidar_reflectivity: 0.35, lidar_albedo: 1}
   - {name: old-concrete, type: concrete, albedo: [0.50, 0.50, 0.48], grain: 0.09, grain_mm: 2.0,
-     stains: 0.25, stain_mm: 300, pores: 0.03, pore_mm: 1.2, lidar_reflectivity: 0.30}
+     stains: 0.25, stain_mm: 300, pores: 0.03, pore_mm: 1.2, lidar_reflectivity: 0.30, lidar_albedo: 1}
   - {name: asphalt, type: concrete, albedo: [0.16, 0.16, 0.17], grain: 0.25, grain_mm: 4.0,
-     stains: 0.2, stain_mm: 500, pores: 0.0, lidar_reflectivity: 0.12, concrete: false}
-  - {name: steel, type: plain, albedo: [0.35, 0.36, 0.38], lidar_reflectivity: 0.5, concrete: false}
+     stains: 0.2, stain_mm: 500, pores: 0.0, lidar_reflectivity: 0.12, lidar_albedo: 1, concrete: false}
+  - {name: steel, type: plain, albedo: [0.35, 0.36, 0.38], lidar_reflectivity: 0.5, lidar_albedo: 1, concrete: false}
   - {name: wood, type: concrete, albedo: [0.55, 0.40, 0.25], grain: 0.15, grain_mm: 6.0, stains: 0.1,
-     stain_mm: 100, pores: 0.0, lidar_reflectivity: 0.4, concrete: false}
+     stain_mm: 100, pores: 0.0, lidar_reflectivity: 0.4, lidar_albedo: 1, concrete: false}
   - {name: brick, type: concrete, albedo: [0.55, 0.28, 0.20], grain: 0.15, grain_mm: 8.0, stains: 0.2,
-     stain_mm: 200, pores: 0.0, lidar_reflectivity: 0.3, concrete: false}
-  - {name: plastic, type: plain, albedo: [0.1, 0.25, 0.6], lidar_reflectivity: 0.25, concrete: false}
+     stain_mm: 200, pores: 0.0, lidar_reflectivity: 0.3, lidar_albedo: 1, concrete: false}
+  - {name: plastic, type: plain, albedo: [0.1, 0.25, 0.6], lidar_reflectivity: 0.25, lidar_albedo: 1, concrete: false}
 
 primitives:
   - {name: slab, type: box, center: [0.0, 0.0, 0.56], size: [1.58, 0.30, 0.08], material: concrete, object: true}

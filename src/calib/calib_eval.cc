@@ -160,7 +160,9 @@ int simEval(const std::string& dir, int trials, const std::string& preset) {
   std::printf("NID at the truth %.5f\n", c.evaluate(truth.T_lidar_camera).nid);
   std::vector<double> er, et;
   std::vector<LidarCameraResult> results;
-  for (int k = 0; k < trials; ++k) {
+  // CALIB_TRIAL_OFFSET runs trials offset .. offset + trials - 1 (to split one set over processes).
+  const int offset = std::getenv("CALIB_TRIAL_OFFSET") ? std::atoi(std::getenv("CALIB_TRIAL_OFFSET")) : 0;
+  for (int k = offset; k < offset + trials; ++k) {
     // Each trial prepares its own frames at its (perturbed) guess: nothing is selected at the truth.
     const Pose start = randomPerturbation(truth.T_lidar_camera, 2.0, 0.05, 3 * 7919ULL + k);
     const NidCalibrator ck(frames, truth.camera, start, o);
