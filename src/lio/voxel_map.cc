@@ -227,8 +227,7 @@ std::vector<Vec3> voxelDownsample(const std::vector<Vec3>& points, double voxel)
   const double inv = 1.0 / voxel;
   // Open addressing with linear probing in a table kept per thread: a fresh std::unordered_map per
   // scan (bucket array + one node per voxel) cost more than the rest of the scan's preprocessing.
-  // The table is sized from the previous call's voxel count (grown when half full), not from the
-  // number of points: a table 4x larger than needed spread the probes over cold cache lines.
+  // The table is sized from the previous call's voxel count and grown when half full.
   struct Entry {
     std::uint64_t key;
     std::uint32_t index;  // into out, kEmpty when free
@@ -255,7 +254,6 @@ std::vector<Vec3> voxelDownsample(const std::vector<Vec3>& points, double voxel)
   constexpr std::size_t kRecent = 256;
   Entry recent[kRecent];
   for (auto& e : recent) e = {0, kEmpty};
-  std::uint32_t last_index = kEmpty;
   for (const Vec3& p : points) {
     if (!p.allFinite()) continue;
     const std::uint64_t key = VoxelMap::packKey(floorDiv(p.x(), inv), floorDiv(p.y(), inv), floorDiv(p.z(), inv));
@@ -269,15 +267,15 @@ std::vector<Vec3> voxelDownsample(const std::vector<Vec3>& points, double voxel)
     std::size_t h = hk & mask;
     while (table[h].index != kEmpty && table[h].key != key) h = (h + 1) & mask;
     if (table[h].index != kEmpty) {
-      last_index = table[h].index;
-      r = {key, last_index};
-      out[last_index] += p;
-      ++count[last_index];
+      const std::uint32_t idx = table[h].index;
+      r = {key, idx};
+      out[idx] += p;
+      ++count[idx];
       continue;
     }
-    last_index = static_cast<std::uint32_t>(out.size());
-    table[h] = {key, last_index};
-    r = {key, last_index};
+    const std::uint32_t idx = static_cast<std::uint32_t>(out.size());
+    table[h] = {key, idx};
+    r = {key, idx};
     out.push_back(p);
     count.push_back(1);
     vkeys.push_back(key);

@@ -175,7 +175,6 @@ void countMasks(const cv::Mat& pred, const cv::Mat& gt, int tol, PixelCounts* st
   tolerant->fn += cv::countNonZero(g) - tp_g;
 }
 
-
 class Runner {
  public:
   Runner(const RunInputs& in, const PipelineOptions& o) : in_(in), o_(o), out_(in.out_dir) {}
