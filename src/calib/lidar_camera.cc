@@ -271,8 +271,6 @@ LidarCameraResult NidCalibrator::refine(const Pose& T_initial) const {
   };
 
   // Coarsest level: every start.
-  Pose best = T_initial;
-  double best_f = std::numeric_limits<double>::infinity();
   std::vector<std::pair<double, Pose>> coarse;
   for (int s = 0; s < options_.starts; ++s) {
     StartResult sr;
@@ -283,7 +281,6 @@ LidarCameraResult NidCalibrator::refine(const Pose& T_initial) const {
     sr.T_final = runLevel(sr.T_start, 0, 1.0, nm);
     sr.nid = nm.f;
     sr.evaluations = nm.evaluations;
-    if (nm.f < best_f) best_f = nm.f, best = sr.T_final;
     coarse.emplace_back(nm.f, sr.T_final);
     r.starts.push_back(sr);
   }
@@ -291,7 +288,7 @@ LidarCameraResult NidCalibrator::refine(const Pose& T_initial) const {
   std::stable_sort(coarse.begin(), coarse.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   const std::size_t carried = std::min(coarse.size(), static_cast<std::size_t>(options_.carry));
   double scale = 1.0;
-  bool have = false;
+  Pose best = T_initial;
   for (std::size_t c = 0; c < carried; ++c) {
     Pose T = coarse[c].second;
     scale = 1.0;
@@ -301,10 +298,9 @@ LidarCameraResult NidCalibrator::refine(const Pose& T_initial) const {
       T = runLevel(T, level, scale, nm);
     }
     const NidEvaluation e = evaluate(T);
-    if (!have || e.nid < r.final_evaluation.nid) {
+    if (c == 0 || e.nid < r.final_evaluation.nid) {
       r.final_evaluation = e;
       best = T;
-      have = true;
     }
   }
   if (r.final_evaluation.nid > r.nid_initial) {

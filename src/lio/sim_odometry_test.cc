@@ -78,13 +78,12 @@ double durationFromEnv(double fallback) {
   return e ? std::atof(e) : fallback;
 }
 
-// The pipeline's close-range options: the slab is mostly inside the 0.5 m blind zone, so the
-// update leans on the ground and walls 1-5 m away, where XT32 rings are 2-11 cm apart.
-LioOptions walkwayOptions() { return closeRangeOptions(); }
+// The walkway runs use the pipeline's close-range options (closeRangeOptions): the slab is mostly
+// inside the 0.5 m blind zone, so the update leans on the ground and walls 1-5 m away.
 
 TEST(SimOdometry, WalkwaySlabNoisy) {
   const char* cfg = std::getenv("CRACKSCAN_LIO_SIM_CONFIG");
-  const SimRun r = runWalkway(durationFromEnv(8.0), cfg ? loadLioOptions(cfg) : walkwayOptions(), false);
+  const SimRun r = runWalkway(durationFromEnv(8.0), cfg ? loadLioOptions(cfg) : closeRangeOptions(), false);
   print("walkway-slab, noisy, 5 cm options", r);
   EXPECT_EQ(r.res.report.skipped_before_imu + r.res.report.skipped_after_imu, 0u);
   EXPECT_EQ(r.res.report.scans_updated + 1, r.res.scans.size());
@@ -95,7 +94,7 @@ TEST(SimOdometry, WalkwaySlabNoisy) {
 }
 
 TEST(SimOdometry, WalkwaySlabNoiseFree) {
-  const SimRun r = runWalkway(durationFromEnv(8.0), walkwayOptions(), true);
+  const SimRun r = runWalkway(durationFromEnv(8.0), closeRangeOptions(), true);
   print("walkway-slab, noise-free, 5 cm options", r);
   // Measured 3.7 mm (14.5 mm with 5 neighbours: the perfect rings of a noise-free static start
   // gave even fewer valid planes); still worse than the noisy run.
