@@ -38,10 +38,11 @@ struct LidarCameraArgs {
   std::string trajectory_frame = "imu", tum_order = "xyzw", truth;
   int frames = 6, max_points = 60000, starts = 5, carry = 3, bins = 32, min_points = 300, trials = 0, overlay_width = 1280, overlay_frames = 3;
   double window = 1.0, voxel = 0.005, image_scale = 1.0, trial_deg = 1.0, trial_m = 0.05;
-  double start_deg = 1.0, start_m = 0.03;
+  double start_deg = 1.0, start_m = 0.03, max_deg = 10.0, max_m = 0.25;
   std::vector<double> blur{6.0, 3.0, 1.0};
   std::uint64_t seed = 1;
-  bool no_occlusion = false, json = false, no_landscape = false, reference_visibility = false;
+  bool json = false, no_landscape = false;
+  std::string occlusion = "reference-and-every-pose";
 };
 
 calib::CalibFrame singleFrame(const std::string& scan, const std::string& image, const std::string& mask) {
@@ -122,11 +123,15 @@ void runLidarCamera(const LidarCameraArgs& a) {
   for (double& s : o.blur_sigmas_px) s *= a.image_scale;
   o.min_points = a.min_points;
   o.max_points_per_frame = static_cast<std::size_t>(a.max_points);
-  o.occlusion = !a.no_occlusion;
-  o.reference_visibility = a.reference_visibility;
+  using Occlusion = calib::LidarCameraOptions::Occlusion;
+  o.occlusion = a.occlusion == "none"         ? Occlusion::kNone
+                : a.occlusion == "every-pose" ? Occlusion::kEveryPose
+                                              : Occlusion::kReferenceAndEveryPose;
   o.starts = a.starts;
   o.carry = a.carry;
   o.start_rotation_deg = a.start_deg;
+  o.max_rotation_deg = a.max_deg;
+  o.max_translation_m = a.max_m;
   o.start_translation_m = a.start_m;
   o.seed = a.seed;
   const Pose T_guess = calib.T_lidar_camera;
@@ -334,8 +339,10 @@ void addCalibRefineCommands(CLI::App& calib) {
   lc->add_option("--image-scale", a.image_scale, "resize images (and intrinsics) by this factor first")->check(CLI::Range(0.05, 1.0))->capture_default_str();
   lc->add_option("--blur", a.blur, "coarse-to-fine Gaussian blur sigmas [px at full resolution], e.g. 6,3,1")
       ->delimiter(',')->capture_default_str();
-  lc->add_flag("--reference-visibility", a.reference_visibility,
-               "occlusion test once at the guess with all points, before the random subset (map mode)");
+  lc->add_option("--occlusion", a.occlusion,
+                 "z-buffer test: reference-and-every-pose (also once at the guess with all points) | every-pose | none")
+      ->check(CLI::IsMember({"reference-and-every-pose", "every-pose", "none"}))
+      ->capture_default_str();
   lc->add_option("--bins", a.bins, "NID histogram bins")->capture_default_str();
   lc->add_option("--max-points", a.max_points, "random subset of points kept per frame")->capture_default_str();
   lc->add_option("--min-points", a.min_points, "frames with fewer projected points are skipped")->capture_default_str();
@@ -344,7 +351,10 @@ void addCalibRefineCommands(CLI::App& calib) {
       ->capture_default_str();
   lc->add_option("--start-deg", a.start_deg, "perturbation of the extra starts [deg]")->capture_default_str();
   lc->add_option("--start-m", a.start_m, "perturbation of the extra starts [m]")->capture_default_str();
-  lc->add_flag("--no-occlusion", a.no_occlusion, "do not z-buffer the projected points");
+  lc->add_option("--max-deg", a.max_deg, "trust region: the result stays within this rotation of the guess [deg]")
+      ->capture_default_str();
+  lc->add_option("--max-m", a.max_m, "trust region: the result stays within this translation of the guess [m]")
+      ->capture_default_str();
   lc->add_option("--seed", a.seed, "seed of the perturbations")->capture_default_str();
   lc->add_option("--trials", a.trials, "self-check: refine from N random perturbations of the guess; result = medoid")->capture_default_str();
   lc->add_option("--trial-deg", a.trial_deg, "trial perturbation angle [deg]")->capture_default_str();

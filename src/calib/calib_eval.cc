@@ -143,7 +143,7 @@ int simEval(const std::string& dir, int trials, const std::string& preset) {
   LidarCameraOptions o;
   o.starts = 2;
   o.max_points_per_frame = 15000;
-  o.blur_sigmas_px = {4.0, 2.0, 1.0};
+  o.blur_sigmas_px = {4.0, 2.0, 0.5};  // 0.5 px at 1/5 scale: tz within 1 mm (session 6; 1 px: 6 mm off)
   if (const char* e = std::getenv("CALIB_BLUR")) {  // e.g. "16,8,4,2,1"
     o.blur_sigmas_px.clear();
     for (std::string t, s = e; !s.empty();) {
@@ -155,9 +155,26 @@ int simEval(const std::string& dir, int trials, const std::string& preset) {
   }
   if (const char* e = std::getenv("CALIB_STARTS")) o.starts = std::atoi(e);
   if (const char* e = std::getenv("CALIB_CARRY")) o.carry = std::atoi(e);
-  o.reference_visibility = true;
+  // CALIB_OCCLUSION: 0 = none, 1 = at every pose, 2 = also once at the reference pose (default).
+  if (const char* e = std::getenv("CALIB_OCCLUSION")) o.occlusion = static_cast<LidarCameraOptions::Occlusion>(std::atoi(e));
+  if (const char* e = std::getenv("CALIB_BINS")) o.nid.bins = std::atoi(e);
   NidCalibrator c(frames, truth.camera, truth.T_lidar_camera, o);
   std::printf("NID at the truth %.5f\n", c.evaluate(truth.T_lidar_camera).nid);
+  if (const char* e = std::getenv("CALIB_PROBE")) {
+    // Finest-level NID with up to CALIB_PROBE points per frame along each axis around the truth
+    // (+-0.2 deg, +-8 mm): where the cost's own minimum lies, free of the search.
+    LidarCameraOptions po = o;
+    po.max_points_per_frame = static_cast<std::size_t>(std::atol(e));
+    const NidCalibrator probe(frames, truth.camera, truth.T_lidar_camera, po);
+    for (const auto& ax : probe.landscape(truth.T_lidar_camera, 0.2, 0.008, 17)) {
+      std::printf("  probe %s:", ax.name.c_str());
+      const auto m = std::min_element(ax.nid.begin(), ax.nid.end()) - ax.nid.begin();
+      for (double v : ax.nid) std::printf(" %.5f", v);
+      std::printf("  min at %+.4g %s\n", ax.name[0] == 'r' ? ax.offsets[m] : 1000 * ax.offsets[m],
+                  ax.name[0] == 'r' ? "deg" : "mm");
+    }
+  }
+  if (trials <= 0) return 0;  // probe only
   std::vector<double> er, et;
   std::vector<LidarCameraResult> results;
   // CALIB_TRIAL_OFFSET runs trials offset .. offset + trials - 1 (to split one set over processes).
@@ -171,9 +188,13 @@ int simEval(const std::string& dir, int trials, const std::string& preset) {
     er.push_back(rotationDifferenceDeg(t.T_lidar_camera, truth.T_lidar_camera));
     et.push_back(translationDifferenceM(t.T_lidar_camera, truth.T_lidar_camera));
     const NidEvaluation at_result = ck.evaluate(t.T_lidar_camera), at_truth = ck.evaluate(truth.T_lidar_camera);
-    std::printf("  trial: NID %.5f -> %.5f (truth %.5f), points %zu (truth %zu), %d evaluations, error %.4f deg %.2f mm\n",
+    // Error in the truth's camera frame: rotation vector [deg], translation [mm].
+    const Pose d = truth.T_lidar_camera.inverse() * t.T_lidar_camera;
+    const Vec3 dw = logSO3(d.rotation()) * 180.0 / M_PI, dtm = 1000 * d.translation();
+    std::printf("  trial: NID %.5f -> %.5f (truth %.5f), points %zu (truth %zu), %d evaluations, error %.4f deg %.2f mm"
+                " (rot %+.3f %+.3f %+.3f, trans %+.2f %+.2f %+.2f)\n",
                 t.nid_initial, t.nid_final, at_truth.nid, at_result.points, at_truth.points, t.evaluations, er.back(),
-                1000 * et.back());
+                1000 * et.back(), dw.x(), dw.y(), dw.z(), dtm.x(), dtm.y(), dtm.z());
   }
   struct {
     std::vector<LidarCameraResult> trials;

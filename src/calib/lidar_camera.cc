@@ -70,6 +70,7 @@ void LidarCameraOptions::check() const {
   if (starts < 1) bad("starts", "must be >= 1");
   if (carry < 1) bad("carry", "must be >= 1");
   if (!(start_rotation_deg >= 0) || !(start_translation_m >= 0)) bad("start_rotation_deg/start_translation_m", "must be >= 0");
+  if (!(max_rotation_deg > 0) || !(max_translation_m > 0)) bad("max_rotation_deg/max_translation_m", "must be > 0");
   if (!(simplex_rotation_deg > 0) || !(simplex_translation_m > 0)) bad("simplex_rotation_deg/simplex_translation_m", "must be > 0");
 }
 
@@ -145,10 +146,10 @@ NidCalibrator::NidCalibrator(std::vector<CalibFrame> frames, CameraModel camera,
       p.points.push_back(f.points_lidar[i]);
       kept_i.push_back(f.intensity[i]);
     }
-    if (options_.reference_visibility && options_.occlusion) {
+    if (options_.occlusion == LidarCameraOptions::Occlusion::kReferenceAndEveryPose) {
       std::vector<Eigen::Vector3f> uvz;
       std::vector<int> index;
-      visible(p, T_camera_lidar, uvz, index);
+      visible(p, T_camera_lidar, true, uvz, index);
       std::vector<Eigen::Vector3f> pts;
       std::vector<float> ins;
       for (int i : index) pts.push_back(p.points[i]), ins.push_back(kept_i[i]);
@@ -176,7 +177,7 @@ NidCalibrator::NidCalibrator(std::vector<CalibFrame> frames, CameraModel camera,
   }
 }
 
-void NidCalibrator::visible(const Prepared& p, const Pose& T_camera_lidar, std::vector<Eigen::Vector3f>& uvz,
+void NidCalibrator::visible(const Prepared& p, const Pose& T_camera_lidar, bool occlusion, std::vector<Eigen::Vector3f>& uvz,
                             std::vector<int>& index) const {
   uvz.clear();
   index.clear();
@@ -193,7 +194,7 @@ void NidCalibrator::visible(const Prepared& p, const Pose& T_camera_lidar, std::
     uvz.emplace_back(static_cast<float>((*px)(0)), static_cast<float>((*px)(1)), pc.z());
     index.push_back(static_cast<int>(i));
   }
-  if (!options_.occlusion || uvz.empty()) return;
+  if (!occlusion || uvz.empty()) return;
   // z-buffer on a coarse grid; each point covers (2 splat + 1)^2 cells (its apparent size).
   const int c = options_.zbuffer_cell_px, s = options_.zbuffer_splat_cells;
   const int gw = (camera_.width + c - 1) / c, gh = (camera_.height + c - 1) / c;
@@ -228,7 +229,7 @@ NidEvaluation NidCalibrator::evaluate(const Pose& T_lidar_camera, int level) con
   std::vector<Eigen::Vector3f> uvz;
   std::vector<int> index;
   for (const Prepared& p : prepared_) {
-    visible(p, T_camera_lidar, uvz, index);
+    visible(p, T_camera_lidar, options_.occlusion != LidarCameraOptions::Occlusion::kNone, uvz, index);
     e.points_per_frame.push_back(uvz.size());
     if (static_cast<int>(uvz.size()) < options_.min_points) continue;
     const cv::Mat& g = p.grey[level];
@@ -263,8 +264,15 @@ LidarCameraResult NidCalibrator::refine(const Pose& T_initial) const {
     Eigen::VectorXd step(6);
     step << Vec3::Constant(options_.simplex_rotation_deg * step_scale),
         Vec3::Constant(options_.simplex_translation_m * 100.0 * step_scale);
-    out = nelderMead([&](const Eigen::VectorXd& x) { return evaluate(poseAt(base, x), level).nid; },
-                     Eigen::VectorXd::Zero(6), step, options_.nelder_mead);
+    out = nelderMead(
+        [&](const Eigen::VectorXd& x) {
+          const Pose T = poseAt(base, x);
+          // Trust region: outside it the cost is 1 (NID's maximum) plus the relative excess.
+          const double excess = std::max(rotationDifferenceDeg(T_initial, T) / options_.max_rotation_deg,
+                                         translationDifferenceM(T_initial, T) / options_.max_translation_m) - 1.0;
+          return excess > 0 ? 1.0 + excess : evaluate(T, level).nid;
+        },
+        Eigen::VectorXd::Zero(6), step, options_.nelder_mead);
     r.evaluations += out.evaluations;
     r.converged = out.converged;
     return poseAt(base, out.x);
@@ -350,7 +358,8 @@ cv::Mat NidCalibrator::overlay(int frame, const Pose& T_lidar_camera, int point_
   cv::cvtColor(grey8, out, cv::COLOR_GRAY2BGR);
   std::vector<Eigen::Vector3f> uvz;
   std::vector<int> index;
-  visible(prepared_[frame], T_lidar_camera.inverse(), uvz, index);
+  visible(prepared_[frame], T_lidar_camera.inverse(), options_.occlusion != LidarCameraOptions::Occlusion::kNone,
+          uvz, index);
   if (uvz.empty()) return out;
   std::vector<float> z;
   for (const auto& q : uvz) z.push_back(q.z());

@@ -33,15 +33,20 @@ struct LidarCameraOptions {
   double min_depth_m = 0.3;        ///< [m] points nearer than this (camera z) are ignored
   double max_depth_m = 200.0;      ///< [m]
   double border_px = 2.0;          ///< [px] points this close to the image edge are ignored
-  bool occlusion = true;           ///< z-buffer: only the nearest surface per image cell is sampled
+  /// z-buffer: only the nearest surface per image cell is sampled.
+  /// - kEveryPose: at every evaluated pose, among the frame's kept points.
+  /// - kReferenceAndEveryPose: also once at the reference pose (the guess) with all points, before
+  ///   the random subset is drawn (occlusion depends only on the camera centre, so a guess a few
+  ///   cm off is enough): the sparse subset alone lets background points show through a surface.
+  /// A test at the reference alone was tried (session 6): its visible set stays tied to the guess,
+  /// and 3 of 8 simulated walkway trials stopped 0.5-7 deg away.
+  enum class Occlusion { kNone, kEveryPose, kReferenceAndEveryPose };
+  Occlusion occlusion = Occlusion::kReferenceAndEveryPose;
   int zbuffer_cell_px = 4;         ///< [px] z-buffer cell size
   int zbuffer_splat_cells = 1;     ///< a point occludes this many cells around its own (point size)
   double occlusion_margin = 0.05;  ///< relative depth margin behind the nearest point still accepted
   double intensity_percentiles[2] = {1.0, 99.0};  ///< [%] LiDAR intensity mapped to [0, 1] between these
   double fov_margin = 0.3;         ///< points outside the image enlarged by this fraction (at the reference pose) are dropped
-  /// Occlusion test once at the reference pose with all points (dense z-buffer) before the random
-  /// subset is drawn; occlusion depends only on the camera centre, so a guess a few cm off is enough.
-  bool reference_visibility = false;
   std::size_t max_points_per_frame = 60000;  ///< random subset kept after the field-of-view cut (cost per evaluation)
   int starts = 5;                  ///< multi-start: the initial guess plus starts-1 perturbed copies (coarsest level)
   /// The best `carry` coarse results are each refined through the finer levels; the lowest final
@@ -51,6 +56,11 @@ struct LidarCameraOptions {
   int carry = 3;
   double start_rotation_deg = 1.0;     ///< [deg] perturbation of the extra starts
   double start_translation_m = 0.03;   ///< [m]
+  /// Trust region around the guess: poses further than this from T_initial cost 1 + the excess
+  /// (NID is at most 1), so the search cannot wander off to a pose that sees a small, easy part of
+  /// the scene (a simulated trial reached NID 0.847 at 67 deg with 46 k of 110 k points).
+  double max_rotation_deg = 10.0;      ///< [deg]
+  double max_translation_m = 0.25;     ///< [m]
   double simplex_rotation_deg = 1.0;   ///< [deg] initial simplex step (halved per finer level)
   double simplex_translation_m = 0.03; ///< [m]
   NelderMeadOptions nelder_mead{1500, 2e-3, 1e-7, 1};  ///< x in [deg] and [cm]
@@ -125,8 +135,9 @@ class NidCalibrator {
     std::vector<float> value;                  // normalised intensity [0, 1]
     cv::Mat mask;
   };
-  /// Projects frame f's points; returns (pixel, depth, point index) of the unoccluded ones.
-  void visible(const Prepared& p, const Pose& T_camera_lidar, std::vector<Eigen::Vector3f>& uvz,
+  /// Projects frame f's points; returns (pixel, depth, point index) of those in the image (and,
+  /// with `occlusion`, not behind a nearer point).
+  void visible(const Prepared& p, const Pose& T_camera_lidar, bool occlusion, std::vector<Eigen::Vector3f>& uvz,
                std::vector<int>& index) const;
   std::vector<CalibFrame> frames_;
   CameraModel camera_;

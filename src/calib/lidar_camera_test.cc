@@ -60,6 +60,23 @@ TEST(LidarCamera, RefinementRecoversAPerturbation) {
   EXPECT_FALSE(drawLandscape(axes).empty());
 }
 
+TEST(LidarCamera, TrustRegionBoundsTheResult) {
+  // The truth lies 1 deg / 2 cm from the guess; a 0.3 deg / 5 mm region must hold the result back.
+  const CameraModel cam = smallCamera();
+  const Pose truth = testing::lidarCameraTruth();
+  const Pose guess = randomPerturbation(truth, 1.0, 0.02, 5);
+  LidarCameraOptions o = fastOptions();
+  o.max_rotation_deg = 0.3;
+  o.max_translation_m = 0.005;
+  NidCalibrator c({testing::twoPlaneFrame(cam, truth)}, cam, guess, o);
+  const LidarCameraResult r = c.refine(guess);
+  EXPECT_LE(rotationDifferenceDeg(r.T_lidar_camera, guess), 0.3 + 1e-9);
+  EXPECT_LE(translationDifferenceM(r.T_lidar_camera, guess), 0.005 + 1e-9);
+  EXPECT_LE(r.nid_final, r.nid_initial);
+  o.max_rotation_deg = 0;
+  EXPECT_THROW(NidCalibrator({testing::twoPlaneFrame(cam, truth)}, cam, guess, o), std::invalid_argument);
+}
+
 TEST(LidarCamera, NoOverlapNamesTheFrame) {
   const CameraModel cam = smallCamera();
   const Pose truth = testing::lidarCameraTruth();

@@ -77,7 +77,7 @@ LioOptions closeRangeOptions() {
   o.map_voxel_m = 0.05;
   o.map_cell_m = 0.25;
   o.knn = 8;
-  o.max_update_points = 5000;
+  o.max_update_points = 4000;
   o.plane_max_neighbor_m = 0.3;
   o.plane_threshold_m = 0.015;
   o.plane_min_spread_m = 0.0125;

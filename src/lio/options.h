@@ -76,8 +76,9 @@ struct LioOptions {
 /// and map voxels, and 8 neighbours per plane. With XT32 rings 2-11 cm apart on the ground and
 /// walls 1-5 m away, the 5 nearest map points often lie on one ring (a line, rejected), so a
 /// static start kept only ~12 % of the points and the height drifted by ~18 mm at motion onset;
-/// 8 neighbours span two rings (docs/odometry.md, session 5). 5 000 update points then suffice,
-/// and a 25 cm search cell suits the 8-th neighbour's distance.
+/// 8 neighbours span two rings (docs/odometry.md, session 5). 4 000 update points then suffice
+/// (full walkway ATE 0.80 mm, 1.00 with 5 000; session 6), and a 25 cm search cell suits the 8-th
+/// neighbour's distance.
 LioOptions closeRangeOptions();
 
 LioOptions loadLioOptions(const std::string& path, const LioOptions& base = {});
