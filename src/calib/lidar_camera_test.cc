@@ -77,6 +77,30 @@ TEST(LidarCamera, TrustRegionBoundsTheResult) {
   EXPECT_THROW(NidCalibrator({testing::twoPlaneFrame(cam, truth)}, cam, guess, o), std::invalid_argument);
 }
 
+TEST(LidarCamera, OcclusionDropsPointsBehindASurface) {
+  // Background points 8 m away behind the 2 m plane (left half) must not be sampled.
+  const CameraModel cam = smallCamera();
+  const Pose truth = testing::lidarCameraTruth();
+  CalibFrame f = testing::twoPlaneFrame(cam, truth);
+  const std::size_t surface_points = f.points_lidar.size();
+  for (int y = 1; y < cam.height; y += 2)
+    for (int x = 1; x < cam.width / 2 - 10; x += 2) {
+      const auto ray = cam.unproject(Vec2(x, y));
+      f.points_lidar.push_back((truth * Vec3(*ray / ray->z() * 8.0)).cast<float>());
+      f.intensity.push_back(static_cast<float>((x * 7 + y * 13) % 100));
+    }
+  LidarCameraOptions o = fastOptions();
+  o.max_points_per_frame = f.points_lidar.size();
+  const NidCalibrator with({f}, cam, truth, o);
+  o.occlusion = LidarCameraOptions::Occlusion::kNone;
+  const NidCalibrator without({f}, cam, truth, o);
+  const NidEvaluation ew = with.evaluate(truth), en = without.evaluate(truth);
+  EXPECT_GT(en.points, f.points_lidar.size() * 9 / 10);
+  EXPECT_LE(ew.points, surface_points);
+  EXPECT_GT(ew.points, surface_points * 8 / 10);
+  EXPECT_LT(ew.nid, en.nid);
+}
+
 TEST(LidarCamera, NoOverlapNamesTheFrame) {
   const CameraModel cam = smallCamera();
   const Pose truth = testing::lidarCameraTruth();
