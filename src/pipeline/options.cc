@@ -172,6 +172,7 @@ void RefinementOptions::Check() const {
   require(merge == "union" || merge == "replace", "merge", "must be union or replace, got '" + merge + "'");
   refine.check();
   classic.check();
+  ridge.check();
 }
 
 void MeasurementOptions::Check() const {

@@ -11,6 +11,7 @@
 #include "lio/options.h"
 #include "measure/inventory.h"
 #include "refine/classic_segmenter.h"
+#include "refine/ridge_tracking.h"
 #include "refine/refine.h"
 #include "measure/stations.h"
 
@@ -66,6 +67,10 @@ struct RefinementOptions {
   std::string merge = "replace";   ///< union | replace (refine::MergeRule; replace was chosen on validation data)
   refine::RefineOptions refine;    ///< prompts, QA (merge is set from `merge`)
   refine::ClassicOptions classic;  ///< the weight-free refiner
+  /// Follow the dark ridge beyond the refined masks' ends (refine/ridge_tracking.h): the base
+  /// network misses the thin ends of cracks.
+  bool ridge_tracking = true;
+  refine::RidgeTrackOptions ridge;
   void Check() const;
 };
 

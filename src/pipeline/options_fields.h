@@ -126,6 +126,14 @@ void visitFields(RefinementOptions& o, V& v) {
   v("classic_min_contrast", c.min_contrast, "growth needs this much local darkening");
   v("classic_max_gap_px", c.max_gap_px, "[px] longest bridge between fragments");
   v("classic_bridge_min_crackness", c.bridge_min_crackness, "mean crackness along a bridge");
+  v("ridge_tracking", o.ridge_tracking, "follow the dark ridge beyond the masks' ends (thin crack tails)");
+  auto& t = o.ridge;
+  v("ridge_step_px", t.step_px, "[px] tracking step");
+  v("ridge_max_turn_deg", t.max_turn_deg, "[deg] largest turn per step");
+  v("ridge_side_px", t.side_px, "[px] background samples this far on each side");
+  v("ridge_min_contrast", t.min_contrast, "(background - centre) / background over the last steps");
+  v("ridge_max_misses", t.max_misses, "weak steps bridged before a track stops");
+  v("ridge_max_length_px", t.max_length_px, "[px] longest extension from one end");
 }
 
 template <class V>

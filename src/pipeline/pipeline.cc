@@ -628,8 +628,9 @@ class Runner {
 #endif
     if (!segmenter) segmenter = std::make_unique<refine::ClassicSegmenter>(ro.classic);
     ProgressBar bar("refinement");
-    int accepted = 0, rejected = 0, skipped = 0;
+    int accepted = 0, rejected = 0, skipped = 0, ridge_ends = 0, ridge_extended = 0;
     std::uint64_t base_px = 0, final_px = 0;
+    double ridge_px = 0;
     json logs = json::array();
     for (std::size_t i = 0; i < kfs.size(); ++i) {
       const auto& k = kfs[i];
@@ -650,11 +651,18 @@ class Runner {
       } else {
         cv::Mat(base > 0).convertTo(prob, CV_32F, 1.0 / 255);  // masks without probabilities
       }
-      const refine::RefineResult rr = refine::refineImage(img, prob, segmenter.get(), opt);
+      refine::RefineResult rr = refine::refineImage(img, prob, segmenter.get(), opt);
       accepted += rr.accepted();
       rejected += rr.rejected();
       skipped += rr.skipped();
       base_px += cv::countNonZero(rr.base_mask);
+      if (ro.ridge_tracking) {
+        const refine::RidgeTrackResult t = refine::extendAlongRidges(rr.mask, img, ro.ridge);
+        rr.mask.setTo(255, t.added);
+        ridge_ends += t.ends;
+        ridge_extended += t.extended;
+        ridge_px += t.length_px;
+      }
       final_px += cv::countNonZero(rr.mask);
       cv::imwrite(maskPath(StageFiles::kMasks, k.name), rr.mask, kFastPng);
       writeFileAtomically((fs::path(log_dir) / (k.name + ".json")).string(), refine::refineLog(rr).dump(1) + "\n");
@@ -666,9 +674,12 @@ class Runner {
     writeFileAtomically(path(out_, "05-refinement/summary.json"), json{{"images", logs}}.dump(1) + "\n");
     r.outputs = {StageFiles::kMasks, "05-refinement/logs"};
     r.summary = {{"method", ro.method}, {"accepted", accepted}, {"rejected", rejected}, {"skipped", skipped},
-                 {"base_pixels", base_px}, {"final_pixels", final_px},
-                 {"detail", fmt::format("{}: {} crops accepted, {} rejected (base kept), {} skipped; crack pixels {} -> {}",
-                                        ro.method, accepted, rejected, skipped, base_px, final_px)}};
+                 {"base_pixels", base_px}, {"final_pixels", final_px}, {"ridge_ends", ridge_ends},
+                 {"ridge_extended", ridge_extended}, {"ridge_length_px", ridge_px},
+                 {"detail", fmt::format("{}: {} crops accepted, {} rejected (base kept), {} skipped; ridge tracking "
+                                        "extended {} of {} ends by {:.0f} px; crack pixels {} -> {}",
+                                        ro.method, accepted, rejected, skipped, ridge_extended, ridge_ends, ridge_px,
+                                        base_px, final_px)}};
   }
 
   // ------------------------------------------------------------ 6 fusion
