@@ -116,13 +116,22 @@ CleanResult cleanCloud(const io::PointCloud& input, const CleanOptions& o) {
     pcl::PointCloud<pcl::PointNormal> smoothed;
     mls.process(smoothed);
     const auto corr = mls.getCorrespondingIndices();
-    std::vector<int> idx(corr->indices.begin(), corr->indices.end());
+    // With several threads MLS appends its results in thread order; putting them back in input
+    // order makes the cleaned cloud (and every later stage) the same from run to run.
+    std::vector<std::size_t> order(smoothed.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t a, std::size_t b) { return corr->indices[a] < corr->indices[b]; });
+    std::vector<int> idx;
+    idx.reserve(order.size());
+    for (std::size_t i : order) idx.push_back(corr->indices[i]);
     io::PointCloud out = selectPoints(cur, idx);
-    for (std::size_t i = 0; i < smoothed.size(); ++i) {
-      out.xyz[i] = smoothed[i].getVector3fMap();
-      nx.push_back(smoothed[i].normal_x);
-      ny.push_back(smoothed[i].normal_y);
-      nz.push_back(smoothed[i].normal_z);
+    for (std::size_t k = 0; k < order.size(); ++k) {
+      const auto& q = smoothed[order[k]];
+      out.xyz[k] = q.getVector3fMap();
+      nx.push_back(q.normal_x);
+      ny.push_back(q.normal_y);
+      nz.push_back(q.normal_z);
     }
     cur = std::move(out);
   } else if (cur.size() >= static_cast<std::size_t>(o.normal_k)) {

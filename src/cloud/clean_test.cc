@@ -62,6 +62,20 @@ TEST(Clean, SorRemovesOutliersAndMlsSmooths) {
   EXPECT_GT(static_cast<double>(good) / r.cloud.size(), 0.98);  // borders tilt a few
 }
 
+TEST(Clean, MultiThreadedMlsKeepsTheInputOrder) {
+  // MLS threads append in thread order; the output must still follow the input (reproducible).
+  const auto in = noisyPlane(20000, 0);
+  CleanOptions o;
+  o.mls_radius = 0.02;
+  o.sor_k = 0;
+  o.threads = 2;
+  const auto a = cleanCloud(in, o), b = cleanCloud(in, o);
+  ASSERT_EQ(a.cloud.size(), b.cloud.size());
+  const auto& id = a.cloud.field("id");
+  for (std::size_t i = 1; i < id.size(); ++i) ASSERT_LT(id[i - 1], id[i]) << "at " << i;
+  for (std::size_t i = 0; i < a.cloud.size(); ++i) ASSERT_EQ(a.cloud.xyz[i], b.cloud.xyz[i]) << "at " << i;
+}
+
 TEST(Clean, CropBoxPathAndVoxel) {
   const auto in = noisyPlane(5000, 0);
   CleanOptions o;
