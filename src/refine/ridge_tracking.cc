@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -38,6 +39,23 @@ float sample(const cv::Mat& g, V2 p) {
   const std::uint8_t* r0 = g.ptr<std::uint8_t>(iy) + ix;
   const std::uint8_t* r1 = g.ptr<std::uint8_t>(iy + 1) + ix;
   return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+}
+
+/// Mean and unit principal axis of the points within `radius` of `centre`.
+void principalAxis(const std::vector<V2>& pts, V2 centre, double radius, V2& mean, V2& axis) {
+  mean = {};
+  double n = 0;
+  for (const V2& p : pts)
+    if (std::hypot(p.x - centre.x, p.y - centre.y) <= radius) mean = mean + p, ++n;
+  mean = (1.0 / std::max(1.0, n)) * mean;
+  double sxx = 0, sxy = 0, syy = 0;
+  for (const V2& p : pts)
+    if (std::hypot(p.x - centre.x, p.y - centre.y) <= radius) {
+      const V2 d = p - mean;
+      sxx += d.x * d.x, sxy += d.x * d.y, syy += d.y * d.y;
+    }
+  const double ang = 0.5 * std::atan2(2 * sxy, sxx - syy);
+  axis = {std::cos(ang), std::sin(ang)};
 }
 
 /// Ridge contrast at p across direction d: (darker side's background - centre) / background;
@@ -114,16 +132,8 @@ RidgeTrackResult extendAlongRidges(const cv::Mat& mask, const cv::Mat& image, co
     const auto& px = pixels[static_cast<std::size_t>(c)];
     if (static_cast<int>(px.size()) < opt.min_component_px) continue;
     // Principal axis of the component; its two extreme pixels along it are the ends.
-    V2 mean;
-    for (const V2& p : px) mean = mean + p;
-    mean = (1.0 / px.size()) * mean;
-    double sxx = 0, sxy = 0, syy = 0;
-    for (const V2& p : px) {
-      const V2 d = p - mean;
-      sxx += d.x * d.x, sxy += d.x * d.y, syy += d.y * d.y;
-    }
-    const double ang = 0.5 * std::atan2(2 * sxy, sxx - syy);
-    const V2 axis{std::cos(ang), std::sin(ang)};
+    V2 mean, axis;
+    principalAxis(px, px.front(), std::numeric_limits<double>::infinity(), mean, axis);
     std::size_t lo = 0, hi = 0;
     for (std::size_t i = 0; i < px.size(); ++i) {
       if (dot(px[i] - mean, axis) < dot(px[lo] - mean, axis)) lo = i;
@@ -133,18 +143,8 @@ RidgeTrackResult extendAlongRidges(const cv::Mat& mask, const cv::Mat& image, co
       ++res.ends;
       const V2 end = px[e];
       // Local direction: principal axis of the pixels near the end, pointing out of the mask.
-      V2 lm;
-      double ln = 0, lxx = 0, lxy = 0, lyy = 0;
-      for (const V2& p : px)
-        if (std::hypot(p.x - end.x, p.y - end.y) <= opt.end_window_px) lm = lm + p, ++ln;
-      lm = (1.0 / ln) * lm;
-      for (const V2& p : px)
-        if (std::hypot(p.x - end.x, p.y - end.y) <= opt.end_window_px) {
-          const V2 d = p - lm;
-          lxx += d.x * d.x, lxy += d.x * d.y, lyy += d.y * d.y;
-        }
-      const double la = 0.5 * std::atan2(2 * lxy, lxx - lyy);
-      V2 dir{std::cos(la), std::sin(la)};
+      V2 lm, dir;
+      principalAxis(px, end, opt.end_window_px, lm, dir);
       const V2 out = end - lm;
       if (dot(dir, std::hypot(out.x, out.y) > 1 ? out : (e == hi ? axis : -1.0 * axis)) < 0) dir = -1.0 * dir;
 
