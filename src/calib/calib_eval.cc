@@ -156,7 +156,11 @@ int simEval(const std::string& dir, int trials, const std::string& preset) {
   if (const char* e = std::getenv("CALIB_STARTS")) o.starts = std::atoi(e);
   if (const char* e = std::getenv("CALIB_CARRY")) o.carry = std::atoi(e);
   // CALIB_OCCLUSION: 0 = none, 1 = at every pose, 2 = also once at the reference pose (default).
-  if (const char* e = std::getenv("CALIB_OCCLUSION")) o.occlusion = static_cast<LidarCameraOptions::Occlusion>(std::atoi(e));
+  if (const char* e = std::getenv("CALIB_OCCLUSION")) {
+    const int m = std::atoi(e);
+    if (m < 0 || m > 2) throw std::invalid_argument(std::string("CALIB_OCCLUSION must be 0, 1 or 2, got ") + e);
+    o.occlusion = static_cast<LidarCameraOptions::Occlusion>(m);
+  }
   if (const char* e = std::getenv("CALIB_BINS")) o.nid.bins = std::atoi(e);
   NidCalibrator c(frames, truth.camera, truth.T_lidar_camera, o);
   std::printf("NID at the truth %.5f\n", c.evaluate(truth.T_lidar_camera).nid);

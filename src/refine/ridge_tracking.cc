@@ -1,5 +1,7 @@
 #include "refine/ridge_tracking.h"
 
+#include <Eigen/Geometry>
+
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -10,30 +12,18 @@
 #include <string>
 #include <vector>
 
+#include "core/pose.h"
+
 namespace crackscan::refine {
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
-struct V2 {
-  double x = 0, y = 0;
-};
-V2 operator+(V2 a, V2 b) { return {a.x + b.x, a.y + b.y}; }
-V2 operator-(V2 a, V2 b) { return {a.x - b.x, a.y - b.y}; }
-V2 operator*(double s, V2 a) { return {s * a.x, s * a.y}; }
-double dot(V2 a, V2 b) { return a.x * b.x + a.y * b.y; }
-V2 normalized(V2 a) {
-  const double n = std::hypot(a.x, a.y);
-  return n > 0 ? V2{a.x / n, a.y / n} : V2{1, 0};
-}
-V2 rotated(V2 a, double rad) {
-  const double c = std::cos(rad), s = std::sin(rad);
-  return {c * a.x - s * a.y, s * a.x + c * a.y};
-}
+Vec2 rotated(const Vec2& a, double rad) { return Eigen::Rotation2Dd(rad) * a; }
 
 /// Bilinear grey value of an 8-bit image (clamped to the image).
-float sample(const cv::Mat& g, V2 p) {
-  const double x = std::clamp(p.x, 0.0, g.cols - 1.001), y = std::clamp(p.y, 0.0, g.rows - 1.001);
+float sample(const cv::Mat& g, const Vec2& p) {
+  const double x = std::clamp(p.x(), 0.0, g.cols - 1.001), y = std::clamp(p.y(), 0.0, g.rows - 1.001);
   const int ix = static_cast<int>(x), iy = static_cast<int>(y);
   const float fx = static_cast<float>(x - ix), fy = static_cast<float>(y - iy);
   const std::uint8_t* r0 = g.ptr<std::uint8_t>(iy) + ix;
@@ -42,26 +32,26 @@ float sample(const cv::Mat& g, V2 p) {
 }
 
 /// Mean and unit principal axis of the points within `radius` of `centre`.
-void principalAxis(const std::vector<V2>& pts, V2 centre, double radius, V2& mean, V2& axis) {
-  mean = {};
+void principalAxis(const std::vector<Vec2>& pts, const Vec2& centre, double radius, Vec2& mean, Vec2& axis) {
+  mean.setZero();
   double n = 0;
-  for (const V2& p : pts)
-    if (std::hypot(p.x - centre.x, p.y - centre.y) <= radius) mean = mean + p, ++n;
-  mean = (1.0 / std::max(1.0, n)) * mean;
+  for (const Vec2& p : pts)
+    if ((p - centre).norm() <= radius) mean = mean + p, ++n;
+  mean /= std::max(1.0, n);
   double sxx = 0, sxy = 0, syy = 0;
-  for (const V2& p : pts)
-    if (std::hypot(p.x - centre.x, p.y - centre.y) <= radius) {
-      const V2 d = p - mean;
-      sxx += d.x * d.x, sxy += d.x * d.y, syy += d.y * d.y;
+  for (const Vec2& p : pts)
+    if ((p - centre).norm() <= radius) {
+      const Vec2 d = p - mean;
+      sxx += d.x() * d.x(), sxy += d.x() * d.y(), syy += d.y() * d.y();
     }
   const double ang = 0.5 * std::atan2(2 * sxy, sxx - syy);
-  axis = {std::cos(ang), std::sin(ang)};
+  axis = Vec2(std::cos(ang), std::sin(ang));
 }
 
 /// Ridge contrast at p across direction d: (darker side's background - centre) / background;
 /// negative when one side is not brighter than the centre (an edge, not a line).
-double contrastAt(const cv::Mat& g, V2 p, V2 d, double side) {
-  const V2 n{-d.y, d.x};
+double contrastAt(const cv::Mat& g, const Vec2& p, const Vec2& d, double side) {
+  const Vec2 n(-d.y(), d.x());
   const double c = sample(g, p);
   const double l = 0.5 * (sample(g, p + side * n) + sample(g, p + (side + 1) * n));
   const double r = 0.5 * (sample(g, p - side * n) + sample(g, p - (side + 1) * n));
@@ -106,8 +96,8 @@ RidgeTrackResult extendAlongRidges(const cv::Mat& mask, const cv::Mat& image, co
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(on(box), labels, stats, centroids, 8, CV_32S);
   if (n <= 1) return res;
-  auto labelAt = [&](V2 p) {
-    const int x = static_cast<int>(std::lround(p.x)) - box.x, y = static_cast<int>(std::lround(p.y)) - box.y;
+  auto labelAt = [&](const Vec2& p) {
+    const int x = static_cast<int>(std::lround(p.x())) - box.x, y = static_cast<int>(std::lround(p.y())) - box.y;
     return x < 0 || y < 0 || x >= box.width || y >= box.height ? 0 : labels.at<int>(y, x);
   };
   // 8-bit grey, smoothed: float copies of a 12 MP frame cost more than the tracking.
@@ -119,12 +109,12 @@ RidgeTrackResult extendAlongRidges(const cv::Mat& mask, const cv::Mat& image, co
   if (opt.smoothing_px > 0) cv::GaussianBlur(grey, grey, cv::Size(), opt.smoothing_px, opt.smoothing_px);
 
   // Pixels of each component.
-  std::vector<std::vector<V2>> pixels(static_cast<std::size_t>(n));
+  std::vector<std::vector<Vec2>> pixels(static_cast<std::size_t>(n));
   for (int y = 0; y < labels.rows; ++y) {
     const int* l = labels.ptr<int>(y);
     for (int x = 0; x < labels.cols; ++x)
       if (l[x] > 0)
-        pixels[static_cast<std::size_t>(l[x])].push_back({static_cast<double>(x + box.x), static_cast<double>(y + box.y)});
+        pixels[static_cast<std::size_t>(l[x])].emplace_back(x + box.x, y + box.y);
   }
   const double margin = opt.side_px + 2;
   const int turns = static_cast<int>(std::floor(opt.max_turn_deg / 5.0));
@@ -132,49 +122,49 @@ RidgeTrackResult extendAlongRidges(const cv::Mat& mask, const cv::Mat& image, co
     const auto& px = pixels[static_cast<std::size_t>(c)];
     if (static_cast<int>(px.size()) < opt.min_component_px) continue;
     // Principal axis of the component; its two extreme pixels along it are the ends.
-    V2 mean, axis;
+    Vec2 mean, axis;
     principalAxis(px, px.front(), std::numeric_limits<double>::infinity(), mean, axis);
     std::size_t lo = 0, hi = 0;
     for (std::size_t i = 0; i < px.size(); ++i) {
-      if (dot(px[i] - mean, axis) < dot(px[lo] - mean, axis)) lo = i;
-      if (dot(px[i] - mean, axis) > dot(px[hi] - mean, axis)) hi = i;
+      if ((px[i] - mean).dot(axis) < (px[lo] - mean).dot(axis)) lo = i;
+      if ((px[i] - mean).dot(axis) > (px[hi] - mean).dot(axis)) hi = i;
     }
     for (const std::size_t e : {lo, hi}) {
       ++res.ends;
-      const V2 end = px[e];
+      const Vec2 end = px[e];
       // Local direction: principal axis of the pixels near the end, pointing out of the mask.
-      V2 lm, dir;
+      Vec2 lm, dir;
       principalAxis(px, end, opt.end_window_px, lm, dir);
-      const V2 out = end - lm;
-      if (dot(dir, std::hypot(out.x, out.y) > 1 ? out : (e == hi ? axis : -1.0 * axis)) < 0) dir = -1.0 * dir;
+      const Vec2 out = end - lm;
+      if (dir.dot(out.norm() > 1 ? out : (e == hi ? axis : Vec2(-axis))) < 0) dir = -1.0 * dir;
 
       // Track: the darkest ridge point a step ahead within the allowed turn, re-centred across.
-      std::vector<V2> track{end};
+      std::vector<Vec2> track{end};
       std::vector<double> recent;
-      V2 p = end;
+      Vec2 p = end;
       std::size_t accepted = 1;  // track[0 .. accepted) is kept
       int misses = 0;
       double length = 0;
       while (length < opt.max_length_px) {
         double best_c = -1e9;
-        V2 best_q, best_d;
+        Vec2 best_q = p, best_d = dir;
         for (int t = -turns; t <= turns; ++t) {
-          const V2 d = rotated(dir, t * 5.0 * kDeg);
-          const V2 nrm{-d.y, d.x};
-          V2 q = p + opt.step_px * d;
+          const Vec2 d = rotated(dir, t * 5.0 * kDeg);
+          const Vec2 nrm(-d.y(), d.x());
+          Vec2 q = p + opt.step_px * d;
           // Re-centre on the darkest point within +-1 px across the track.
           double darkest = 1e9;
-          V2 qc = q;
+          Vec2 qc = q;
           for (double o = -1.0; o <= 1.0; o += 0.5) {
-            const V2 s = q + o * nrm;
+            const Vec2 s = q + o * nrm;
             const double v = sample(grey, s);
             if (v < darkest) darkest = v, qc = s;
           }
           const double c = contrastAt(grey, qc, d, opt.side_px) - 0.001 * std::abs(t);  // prefer straight
-          if (c > best_c) best_c = c, best_q = qc, best_d = normalized(qc - p);
+          if (c > best_c) best_c = c, best_q = qc, best_d = (qc - p).normalized();
         }
-        if (best_q.x < margin || best_q.y < margin || best_q.x > grey.cols - 1 - margin ||
-            best_q.y > grey.rows - 1 - margin)
+        if (best_q.x() < margin || best_q.y() < margin || best_q.x() > grey.cols - 1 - margin ||
+            best_q.y() > grey.rows - 1 - margin)
           break;
         recent.push_back(best_c);
         if (static_cast<int>(recent.size()) > opt.window) recent.erase(recent.begin());
@@ -182,9 +172,9 @@ RidgeTrackResult extendAlongRidges(const cv::Mat& mask, const cv::Mat& image, co
         for (double v : recent) mean_c += v;
         mean_c /= static_cast<double>(recent.size());
         const bool strong = best_c >= 0.5 * opt.min_contrast && mean_c >= opt.min_contrast;
-        length += std::hypot(best_q.x - p.x, best_q.y - p.y);
+        length += (best_q - p).norm();
         p = best_q;
-        dir = normalized(0.7 * dir + 0.3 * best_d);
+        dir = (0.7 * dir + 0.3 * best_d).normalized();
         // Back into its own component: the track turned round; stop before it.
         const int lab = labelAt(p);
         if (lab == c) break;
@@ -200,10 +190,10 @@ RidgeTrackResult extendAlongRidges(const cv::Mat& mask, const cv::Mat& image, co
       if (accepted < 3) continue;  // nothing beyond the end itself
       double kept = 0;
       for (std::size_t i = 1; i < accepted; ++i) {
-        cv::line(res.added, cv::Point(static_cast<int>(std::lround(track[i - 1].x)), static_cast<int>(std::lround(track[i - 1].y))),
-                 cv::Point(static_cast<int>(std::lround(track[i].x)), static_cast<int>(std::lround(track[i].y))),
+        cv::line(res.added, cv::Point(static_cast<int>(std::lround(track[i - 1].x())), static_cast<int>(std::lround(track[i - 1].y()))),
+                 cv::Point(static_cast<int>(std::lround(track[i].x())), static_cast<int>(std::lround(track[i].y()))),
                  cv::Scalar(255), opt.line_width_px, cv::LINE_8);
-        kept += std::hypot(track[i].x - track[i - 1].x, track[i].y - track[i - 1].y);
+        kept += (track[i] - track[i - 1]).norm();
       }
       ++res.extended;
       res.length_px += kept;

@@ -6,7 +6,8 @@
 // sees the line), while it finds the wider middle. From each end of a mask component the ridge
 // is followed step by step: the next point is the darkest one a step ahead within a small turn,
 // kept while it is darker than the background on both sides (a line, not an edge). Classic
-// ridge tracking; the same contrast as the classic refiner's growth, without its band limit.
+// ridge tracking. Unlike the classic refiner's growth it has no band limit around the mask, and
+// it judges a line by its two sides rather than by a median background.
 #include <opencv2/core.hpp>
 
 namespace crackscan::refine {
