@@ -220,6 +220,16 @@ void addSegmentCommand(CLI::App& app) {
       ->capture_default_str();
   tr->add_option("--scale-min", t.aug.scale_min, "augmentation zoom min")->capture_default_str();
   tr->add_option("--scale-max", t.aug.scale_max, "augmentation zoom max")->capture_default_str();
+  tr->add_flag("--area-zoom-out", t.aug.area_zoom_out,
+              "zoom out by area averaging; crack label where coverage >= --mask-coverage");
+  tr->add_option("--mask-coverage", t.aug.mask_coverage, "with --area-zoom-out: crack label coverage")
+      ->capture_default_str();
+  tr->add_option("--line-distractors", t.aug.line_distractor_prob,
+                 "probability per crop of drawing straight dark non-crack lines")->capture_default_str();
+  tr->add_option("--fade", t.aug.fade_prob, "probability per crop of fading the cracks")
+      ->capture_default_str();
+  tr->add_option("--fade-max", t.aug.fade_max, "largest fade towards the background (0-1)")
+      ->capture_default_str();
   tr->add_option("--seed", t.seed, "random seed")->capture_default_str();
   tr->add_option("--threads", threads, "torch threads")->capture_default_str();
   tr->add_option("--out", t.out_dir, "output folder")->required();
@@ -264,6 +274,7 @@ void addSegmentCommand(CLI::App& app) {
   pr->add_option("--overlap", p_opt.overlap, "tile overlap [px]")->capture_default_str();
   pr->add_option("--tile-batch", p_opt.tile_batch, "tiles per forward pass")->capture_default_str();
   pr->add_option("--threshold", p_threshold, "mask threshold (default: the model's)");
+  pr->add_flag("--line-filter", p_opt.line_filter, "remove long straight runs (joints, saw cuts) from the mask");
   pr->add_option("--threads", p_threads, "torch threads")->capture_default_str();
   pr->add_flag("--prob16", p_16, "write 16-bit probability PNGs (default 8-bit)");
   pr->callback([] {
@@ -287,7 +298,7 @@ void addSegmentCommand(CLI::App& app) {
       cv::Mat out;
       prob.convertTo(out, p_16 ? CV_16U : CV_8U, p_16 ? 65535.0 : 255.0);
       cv::imwrite((fs::path(p_out) / (stem + "_prob.png")).string(), out);
-      cv::imwrite((fs::path(p_out) / (stem + "_mask.png")).string(), cv::Mat(prob > thr));
+      cv::imwrite((fs::path(p_out) / (stem + "_mask.png")).string(), seg::binaryMask(prob, thr, p_opt));
       bar.update(i + 1, files.size());
     }
     bar.finish();
@@ -310,6 +321,7 @@ void addSegmentCommand(CLI::App& app) {
   ev->add_option("--tile", e_opt.tile, "tile side [px]")->capture_default_str();
   ev->add_option("--overlap", e_opt.overlap, "tile overlap [px]")->capture_default_str();
   ev->add_option("--threshold", e_threshold, "mask threshold (default: the model's)");
+  ev->add_flag("--line-filter", e_opt.line_filter, "remove long straight runs (joints, saw cuts) from the masks");
   ev->add_option("--threads", e_threads, "torch threads")->capture_default_str();
   ev->add_flag("--json", e_json, "JSON output");
   static RefinerArgs e_ref;

@@ -91,11 +91,62 @@ void AugmentOptions::check() const {
   if (crop < 32) throw std::invalid_argument("AugmentOptions.crop must be >= 32");
   if (!(scale_min > 0 && scale_max >= scale_min))
     throw std::invalid_argument("AugmentOptions.scale_min/scale_max invalid");
+  if (!(mask_coverage > 0 && mask_coverage <= 1))
+    throw std::invalid_argument("AugmentOptions.mask_coverage must be in (0, 1]");
+  for (double p : {line_distractor_prob, fade_prob})
+    if (!(p >= 0 && p <= 1))
+      throw std::invalid_argument("AugmentOptions: line_distractor_prob and fade_prob must be in [0, 1]");
+  if (!(fade_max >= 0 && fade_max <= 1))
+    throw std::invalid_argument("AugmentOptions.fade_max must be in [0, 1]");
 }
 
 namespace {
 double uni(std::mt19937_64& rng, double a, double b) {
   return a + (b - a) * (static_cast<double>(rng() >> 11) * (1.0 / 9007199254740992.0));
+}
+
+/// Blend the crack pixels (and a 1 px rim) towards the background, taken as a grey closing
+/// that removes dark structures up to ~9 px wide: I' = I + k (B - I).
+void fadeCracks(Sample& o, double k) {
+  if (k <= 0 || cv::countNonZero(o.mask) == 0) return;
+  cv::Mat background, region;
+  cv::morphologyEx(o.image, background, cv::MORPH_CLOSE,
+                   cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(11, 11)));
+  cv::dilate(o.mask, region, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(3, 3)));
+  cv::Mat blended;
+  cv::addWeighted(o.image, 1.0 - k, background, k, 0.0, blended);
+  blended.copyTo(o.image, region);
+}
+
+/// 1-3 straight dark lines across the whole crop: width 1-4 px, 10-45 % darker, blurred
+/// edges, the darkness varying slowly along the line; often axis-aligned, as joints are.
+void drawLineDistractors(cv::Mat& image, std::mt19937_64& rng) {
+  const int n = 1 + static_cast<int>(rng() % 3);
+  const double c = image.cols;
+  cv::Mat shade(image.size(), CV_32F, cv::Scalar(0));
+  for (int i = 0; i < n; ++i) {
+    double theta = uni(rng, 0, CV_PI);
+    if (uni(rng, 0, 1) < 0.6) theta = (rng() % 2 ? 0.0 : CV_PI / 2) + uni(rng, -0.03, 0.03);
+    const cv::Point2d p(uni(rng, 0.1, 0.9) * c, uni(rng, 0.1, 0.9) * image.rows);
+    const cv::Point2d d(std::cos(theta), std::sin(theta));
+    const double width = uni(rng, 1.0, 4.0), depth = uni(rng, 0.10, 0.45);
+    const double wave = uni(rng, 0.0, 0.5), period = uni(rng, 0.3, 1.5) * c;
+    const int segments = 16;
+    for (int k = 0; k < segments; ++k) {
+      const double t0 = (k / double(segments) - 0.5) * 3 * c, t1 = t0 + 3 * c / segments;
+      const double level = depth * (1.0 - wave * 0.5 * (1 + std::sin(2 * CV_PI * t0 / period)));
+      cv::line(shade, cv::Point2d(p + t0 * d) * 16, cv::Point2d(p + t1 * d) * 16, cv::Scalar(level),
+               std::max(1, static_cast<int>(std::lround(width))), cv::LINE_AA, 4);
+    }
+  }
+  cv::GaussianBlur(shade, shade, cv::Size(0, 0), uni(rng, 0.5, 1.0));
+  cv::Mat f;
+  image.convertTo(f, CV_32F);
+  std::vector<cv::Mat> ch;
+  cv::split(f, ch);
+  for (auto& x : ch) x = x.mul(1.0 - shade);
+  cv::merge(ch, f);
+  f.convertTo(image, CV_8U);
 }
 }  // namespace
 
@@ -111,21 +162,40 @@ Sample augment(const Sample& s, const AugmentOptions& opt, std::mt19937_64& rng)
       centre = cv::Point2d(p.x + uni(rng, -0.3, 0.3) * c, p.y + uni(rng, -0.3, 0.3) * c);
     }
   }
-  const double scale = std::exp(uni(rng, std::log(opt.scale_min), std::log(opt.scale_max)));
+  double scale = std::exp(uni(rng, std::log(opt.scale_min), std::log(opt.scale_max)));
   double angle = 0;
   if (opt.rot90) angle += 90.0 * static_cast<double>(rng() % 4);
   if (uni(rng, 0, 1) < opt.free_rotation_prob)
     angle += uni(rng, -opt.free_rotation_deg, opt.free_rotation_deg);
+  const cv::Mat* image = &s.image;
+  cv::Mat mask = s.mask * 255, small_image, small_mask;
+  double threshold = 127;
+  if (opt.area_zoom_out && scale < 1) {
+    // Area-average first; the warp then only rotates (and maps the centre).
+    const cv::Size sz(std::max(1, static_cast<int>(std::lround(s.image.cols * scale))),
+                      std::max(1, static_cast<int>(std::lround(s.image.rows * scale))));
+    cv::resize(s.image, small_image, sz, 0, 0, cv::INTER_AREA);
+    cv::resize(mask, small_mask, sz, 0, 0, cv::INTER_AREA);
+    centre = cv::Point2d(centre.x * sz.width / s.image.cols, centre.y * sz.height / s.image.rows);
+    image = &small_image;
+    mask = small_mask;
+    scale = 1;
+    threshold = 255 * opt.mask_coverage - 0.5;
+  }
   // One affine warp: source centre -> crop centre, rotated and scaled.
   cv::Mat A = cv::getRotationMatrix2D(cv::Point2f(centre), angle, scale);
   A.at<double>(0, 2) += c / 2.0 - centre.x;
   A.at<double>(1, 2) += c / 2.0 - centre.y;
   Sample o;
   o.name = s.name;
-  cv::warpAffine(s.image, o.image, A, cv::Size(c, c), cv::INTER_LINEAR, cv::BORDER_REFLECT_101);
-  cv::Mat m255 = s.mask * 255, mw;
-  cv::warpAffine(m255, mw, A, cv::Size(c, c), cv::INTER_LINEAR, cv::BORDER_REFLECT_101);
-  cv::threshold(mw, o.mask, 127, 1, cv::THRESH_BINARY);
+  cv::warpAffine(*image, o.image, A, cv::Size(c, c), cv::INTER_LINEAR, cv::BORDER_REFLECT_101);
+  cv::Mat mw;
+  cv::warpAffine(mask, mw, A, cv::Size(c, c), cv::INTER_LINEAR, cv::BORDER_REFLECT_101);
+  cv::threshold(mw, o.mask, threshold, 1, cv::THRESH_BINARY);
+  // Draw only when enabled, so that older training commands reproduce their crops exactly.
+  if (opt.fade_prob > 0 && uni(rng, 0, 1) < opt.fade_prob) fadeCracks(o, uni(rng, 0, opt.fade_max));
+  if (opt.line_distractor_prob > 0 && uni(rng, 0, 1) < opt.line_distractor_prob)
+    drawLineDistractors(o.image, rng);
   if (opt.flips) {
     if (rng() % 2) cv::flip(o.image, o.image, 1), cv::flip(o.mask, o.mask, 1);
     if (rng() % 2) cv::flip(o.image, o.image, 0), cv::flip(o.mask, o.mask, 0);

@@ -49,6 +49,18 @@ struct AugmentOptions {
   double brightness = 25;          ///< +- additive [grey levels]
   double contrast = 0.25;          ///< +- multiplicative
   double crack_centre_prob = 0.5;  ///< prob. of centring the crop on a crack pixel
+  /// Zoom-out (scale < 1) by area averaging before the warp, and a crack label wherever the
+  /// crack covers >= mask_coverage of an output pixel: thin cracks stay thin, faint and labelled
+  /// instead of aliasing into dots and losing their label (off = the sessions-1..6 behaviour).
+  bool area_zoom_out = false;
+  double mask_coverage = 0.25;
+  /// Hard negatives: with this probability per crop, 1-3 straight dark lines (formwork joints,
+  /// saw cuts, cable shadows) are drawn across the crop; their pixels keep their label.
+  double line_distractor_prob = 0;
+  /// With this probability per crop, the cracks are faded towards the local background by a
+  /// factor in [0, fade_max] (faint, low-contrast cracks keep their label).
+  double fade_prob = 0;
+  double fade_max = 0.6;
   void check() const;
 };
 

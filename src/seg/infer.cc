@@ -14,6 +14,7 @@ void PredictOptions::check() const {
   if (!(downscale > 0.0) || !std::isfinite(downscale))
     throw std::invalid_argument("PredictOptions.downscale must be > 0 (below 1 upsamples)");
   if (tile_batch < 1) throw std::invalid_argument("PredictOptions.tile_batch must be >= 1");
+  if (line_filter) line_filter_options.check();
 }
 
 torch::Tensor imageToTensor(const cv::Mat& bgr, const Normalization& norm) {
@@ -129,12 +130,18 @@ cv::Mat predictProbability(DeepLabV3Plus& net, const Normalization& norm, const 
   return prob;
 }
 
+cv::Mat binaryMask(const cv::Mat& prob, float threshold, const PredictOptions& opt) {
+  cv::Mat mask = prob > threshold;
+  if (opt.line_filter) mask = suppressStraightLines(mask, opt.line_filter_options).mask;
+  return mask;
+}
+
 SegMetrics evaluate(DeepLabV3Plus& net, const Normalization& norm, const std::vector<Sample>& data,
                     float threshold, const PredictOptions& opt, const ProgressCallback& progress) {
   SegMetrics m;
   for (size_t i = 0; i < data.size(); ++i) {
     const cv::Mat prob = predictProbability(net, norm, data[i].image, opt);
-    cv::Mat pred = prob > threshold;  // 0/255
+    const cv::Mat pred = binaryMask(prob, threshold, opt);  // 0/255
     m.addImage(pred, data[i].mask);
     if (progress) progress(i + 1, data.size());
   }

@@ -7,6 +7,7 @@
 
 #include "core/progress.h"
 #include "seg/dataset.h"
+#include "seg/line_filter.h"
 #include "seg/metrics.h"
 #include "seg/model.h"
 
@@ -17,6 +18,8 @@ struct PredictOptions {
   int overlap = 128;      ///< minimum overlap between neighbouring tiles [px]
   double downscale = 1;   ///< run the network at 1/downscale resolution (> 0; < 1 upsamples)
   int tile_batch = 1;     ///< tiles per forward pass
+  bool line_filter = false;  ///< binaryMask: remove long straight runs (joints, saw cuts)
+  LineFilterOptions line_filter_options;
   void check() const;
 };
 
@@ -26,6 +29,9 @@ torch::Tensor imageToTensor(const cv::Mat& bgr, const Normalization& norm);
 /// Crack probability (CV_32F in [0, 1], the input's size). `net` should be in eval mode.
 cv::Mat predictProbability(DeepLabV3Plus& net, const Normalization& norm, const cv::Mat& bgr,
                            const PredictOptions& opt = {});
+
+/// Binary mask (0/255) of `prob > threshold`, straight runs removed when opt.line_filter.
+cv::Mat binaryMask(const cv::Mat& prob, float threshold, const PredictOptions& opt = {});
 
 /// Tile origins along one axis of length `n` (tile `t`, minimum overlap `o`), evenly spread.
 std::vector<int> tileOrigins(int n, int t, int o);

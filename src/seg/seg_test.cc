@@ -3,6 +3,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -243,6 +244,83 @@ TEST(SegData, AugmentShapesAndDeterminism) {
   EXPECT_LE(mx, 1.0);
   EXPECT_EQ(cv::norm(a.image, b.image, cv::NORM_INF), 0.0);
   EXPECT_EQ(cv::norm(a.mask, b.mask, cv::NORM_INF), 0.0);
+}
+
+TEST(SegData, AreaZoomOutKeepsAThinCrackLabelled) {
+  // A 2 px dark crack on grey; at zoom 0.3 it covers ~60 % of an output pixel's width.
+  Sample s;
+  s.image = cv::Mat(600, 600, CV_8UC3, cv::Scalar(150, 150, 150));
+  s.mask = cv::Mat::zeros(600, 600, CV_8U);
+  cv::line(s.image, {300, 0}, {300, 599}, cv::Scalar(60, 60, 60), 2);
+  cv::line(s.mask, {300, 0}, {300, 599}, cv::Scalar(1), 2);
+  AugmentOptions o;
+  o.crop = 128;
+  o.scale_min = o.scale_max = 0.3;
+  o.free_rotation_prob = 0;
+  o.blur_prob = 0;
+  o.crack_centre_prob = 1;
+  o.area_zoom_out = true;
+  std::mt19937_64 rng(3);
+  const Sample a = augment(s, o, rng);
+  // The crack spans the crop (vertical or, after a 90 deg turn, horizontal): >= 90 % of its
+  // length labelled, and the label stays 1-2 px wide.
+  cv::Mat rows, cols;
+  cv::reduce(a.mask, rows, 1, cv::REDUCE_MAX);
+  cv::reduce(a.mask, cols, 0, cv::REDUCE_MAX);
+  const int along = std::max(cv::countNonZero(rows), cv::countNonZero(cols));
+  EXPECT_GE(along, 0.9 * o.crop);
+  EXPECT_LE(cv::countNonZero(a.mask), 2.5 * o.crop);
+  // Area averaging makes it faint (150 - ~0.6 x 90), where point sampling keeps its full depth.
+  double lo = 0, lo_sampled = 0;
+  cv::minMaxLoc(a.image.reshape(1), &lo);
+  o.area_zoom_out = false;
+  std::mt19937_64 rng2(3);
+  cv::minMaxLoc(augment(s, o, rng2).image.reshape(1), &lo_sampled);
+  std::printf("darkest grey: area %.0f, sampled %.0f\n", lo, lo_sampled);
+  EXPECT_GT(lo, 80);
+  EXPECT_GT(lo, lo_sampled + 10);
+}
+
+TEST(SegData, LineDistractorsAndFadeKeepLabels) {
+  Sample s;
+  s.image = cv::Mat(200, 200, CV_8UC3, cv::Scalar(160, 160, 160));
+  s.mask = cv::Mat::zeros(200, 200, CV_8U);
+  AugmentOptions o;
+  o.crop = 128;
+  o.blur_prob = 0;
+  o.brightness = o.contrast = 0;
+  o.line_distractor_prob = 1;
+  std::mt19937_64 rng(5);
+  const Sample a = augment(s, o, rng);
+  double lo = 0;
+  cv::minMaxLoc(a.image.reshape(1), &lo);
+  EXPECT_LT(lo, 150);                       // a line was drawn (>= 10 % darker)
+  EXPECT_EQ(cv::countNonZero(a.mask), 0);   // and is not a crack
+  // Fading: a dark crack moves towards the grey background, its label stays.
+  cv::line(s.image, {100, 0}, {100, 199}, cv::Scalar(40, 40, 40), 3);
+  cv::line(s.mask, {100, 0}, {100, 199}, cv::Scalar(1), 3);
+  o.line_distractor_prob = 0;
+  o.fade_prob = 1;
+  o.fade_max = 1;
+  o.crack_centre_prob = 1;
+  o.scale_min = o.scale_max = 1;
+  o.free_rotation_prob = 0;
+  double faded = 0, plain = 0;
+  for (int seed = 0; seed < 8; ++seed) {
+    std::mt19937_64 r1(seed);
+    const Sample f = augment(s, o, r1);
+    ASSERT_GT(cv::countNonZero(f.mask), 0);
+    faded += cv::mean(f.image, f.mask)[0];
+  }
+  o.fade_prob = 0;
+  for (int seed = 0; seed < 8; ++seed) {
+    std::mt19937_64 r1(seed);
+    const Sample f = augment(s, o, r1);
+    plain += cv::mean(f.image, f.mask)[0];
+  }
+  EXPECT_GT(faded, plain + 8 * 20);  // on average k ~ 0.5 of the 120 grey levels of contrast
+  o.fade_max = 1.5;
+  EXPECT_THROW(o.check(), std::invalid_argument);
 }
 
 TEST(SegTrain, CheckpointRoundTrip) {

@@ -128,6 +128,10 @@ nlohmann::json optionsJson(const TrainOptions& o, const SegModelConfig& cfg) {
           {"lr", o.lr},           {"weight_decay", o.weight_decay},
           {"dice_weight", o.dice_weight},                 {"seed", o.seed},
           {"init", o.init},       {"model", configToJson(cfg)},
+          {"scale_min", o.aug.scale_min},                 {"scale_max", o.aug.scale_max},
+          {"area_zoom_out", o.aug.area_zoom_out},         {"mask_coverage", o.aug.mask_coverage},
+          {"line_distractor_prob", o.aug.line_distractor_prob},
+          {"fade_prob", o.aug.fade_prob},                 {"fade_max", o.aug.fade_max},
           {"command", o.command_line}};
 }
 

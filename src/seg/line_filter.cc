@@ -1,0 +1,130 @@
+#include "seg/line_filter.h"
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/ximgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace crackscan::seg {
+
+void LineFilterOptions::check() const {
+  auto require = [](bool ok, const char* name, double v) {
+    if (!ok)
+      throw std::invalid_argument(std::string("LineFilterOptions.") + name + " invalid: " + std::to_string(v));
+  };
+  require(min_length_fraction >= 0 && min_length_fraction <= 1, "min_length_fraction", min_length_fraction);
+  require(min_length_px >= 8, "min_length_px", min_length_px);
+  require(max_deviation_px > 0, "max_deviation_px", max_deviation_px);
+  require(component_fraction > 0 && component_fraction <= 1, "component_fraction", component_fraction);
+  require(min_piece_px >= 0, "min_piece_px", min_piece_px);
+  require(angle_step_deg > 0 && angle_step_deg <= 5, "angle_step_deg", angle_step_deg);
+  require(max_lines >= 1, "max_lines", max_lines);
+}
+
+namespace {
+
+struct Line {
+  cv::Point2d point, normal;  ///< the line: (x - point) . normal = 0
+  double distance(const cv::Point& p) const {
+    return std::abs((p.x - point.x) * normal.x + (p.y - point.y) * normal.y);
+  }
+};
+
+/// Total least squares through the points (principal axis).
+Line fitLine(const std::vector<cv::Point>& pts) {
+  cv::Vec4f f;
+  cv::fitLine(pts, f, cv::DIST_L2, 0, 0.01, 0.01);
+  return {{f[2], f[3]}, {-f[1], f[0]}};
+}
+
+}  // namespace
+
+LineFilterResult suppressStraightLines(const cv::Mat& mask, const LineFilterOptions& opt) {
+  opt.check();
+  if (mask.empty() || mask.type() != CV_8UC1)
+    throw std::invalid_argument("suppressStraightLines: mask must be a non-empty 8-bit single-channel image");
+  LineFilterResult res;
+  const cv::Mat bin = mask > 0;
+  res.removed = cv::Mat::zeros(mask.size(), CV_8U);
+  res.mask = bin.clone();
+  const double min_len =
+      std::max(opt.min_length_px, opt.min_length_fraction * std::min(mask.cols, mask.rows));
+  if (cv::countNonZero(bin) < min_len) return res;
+
+  cv::Mat skeleton;
+  cv::ximgproc::thinning(bin, skeleton, cv::ximgproc::THINNING_GUOHALL);
+  std::vector<cv::Point> skel_pts;
+  cv::findNonZero(skeleton, skel_pts);
+  // Hough votes are centreline pixels in a 1 px rho bin; the refit band is wider.
+  std::vector<cv::Vec3f> hough;
+  cv::HoughLines(skeleton, hough, 1.0, opt.angle_step_deg * CV_PI / 180.0,
+                 std::max(8, static_cast<int>(0.6 * min_len)));
+  std::vector<Line> lines;
+  for (const auto& h : hough) {
+    if (static_cast<int>(lines.size()) >= opt.max_lines) break;
+    const double rho = h[0], theta = h[1];
+    Line l{{rho * std::cos(theta), rho * std::sin(theta)}, {std::cos(theta), std::sin(theta)}};
+    std::vector<cv::Point> on;
+    for (int pass = 0; pass < 2; ++pass) {  // gather, refit, gather again
+      on.clear();
+      for (const auto& p : skel_pts)
+        if (l.distance(p) <= opt.max_deviation_px + (pass == 0 ? 0.5 : 0.0)) on.push_back(p);
+      if (on.size() < 2) break;
+      l = fitLine(on);
+    }
+    if (static_cast<double>(on.size()) < min_len) continue;
+    bool duplicate = false;  // HoughLines returns neighbouring bins of one line too
+    for (const auto& k : lines)
+      if (std::abs(k.normal.dot(l.normal)) > std::cos(2.0 * CV_PI / 180.0) && k.distance(cv::Point(l.point)) < 3.0)
+        duplicate = true;
+    if (!duplicate) lines.push_back(l);
+  }
+  res.lines = static_cast<int>(lines.size());
+  if (lines.empty()) return res;
+
+  cv::Mat labels;
+  const int n = cv::connectedComponents(bin, labels, 8, CV_32S);
+  std::vector<int> skel_count(n, 0), on_count(n, 0);
+  auto onAnyLine = [&](const cv::Point& p) {
+    for (const auto& l : lines)
+      if (l.distance(p) <= opt.max_deviation_px) return true;
+    return false;
+  };
+  for (const auto& p : skel_pts) {
+    const int c = labels.at<int>(p);
+    ++skel_count[c];
+    if (onAnyLine(p)) ++on_count[c];
+  }
+  cv::Mat dist;
+  cv::distanceTransform(bin, dist, cv::DIST_L2, 3);
+  // Band half-width per line: the mask's half-width at its on-line centreline (90th percentile).
+  std::vector<double> band(lines.size(), opt.max_deviation_px);
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    std::vector<float> w;
+    for (const auto& p : skel_pts)
+      if (lines[i].distance(p) <= opt.max_deviation_px) w.push_back(dist.at<float>(p));
+    if (w.empty()) continue;
+    auto it = w.begin() + static_cast<std::ptrdiff_t>(0.9 * (w.size() - 1));
+    std::nth_element(w.begin(), it, w.end());
+    band[i] = *it + opt.max_deviation_px;
+  }
+  for (int y = 0; y < bin.rows; ++y)
+    for (int x = 0; x < bin.cols; ++x) {
+      const int c = labels.at<int>(y, x);
+      if (c == 0 || on_count[c] == 0) continue;
+      bool drop = on_count[c] >= opt.component_fraction * skel_count[c];
+      if (!drop && on_count[c] >= opt.min_piece_px)
+        for (std::size_t i = 0; i < lines.size() && !drop; ++i) drop = lines[i].distance({x, y}) <= band[i];
+      if (drop) {
+        res.removed.at<uchar>(y, x) = 255;
+        res.mask.at<uchar>(y, x) = 0;
+      }
+    }
+  return res;
+}
+
+}  // namespace crackscan::seg

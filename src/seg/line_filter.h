@@ -1,0 +1,31 @@
+#pragma once
+// Straight-line suppression: formwork joints, saw cuts, plank edges and cable shadows are thin,
+// dark and straight over long runs, often broken into pieces; cracks meander. A line is a Hough
+// line with enough collinear mask centreline (after a least-squares refit); mask components lying
+// on it are removed, and of components that only cross it, the part in its width band.
+#include <opencv2/core.hpp>
+
+namespace crackscan::seg {
+
+struct LineFilterOptions {
+  double min_length_fraction = 0.25;  ///< collinear centreline needed, fraction of the shorter side
+  double min_length_px = 96;          ///< and never less than this [px]
+  double max_deviation_px = 1.5;      ///< centreline pixels this close to the line are on it [px]
+  double component_fraction = 0.8;    ///< a component this much on a line is removed whole
+  double min_piece_px = 32;           ///< else its on-line centreline must be this long [px]
+  double angle_step_deg = 0.25;       ///< Hough angle resolution [deg]
+  int max_lines = 32;                 ///< strongest lines examined per image
+  void check() const;
+};
+
+struct LineFilterResult {
+  cv::Mat mask;     ///< filtered mask (0/255, CV_8U)
+  cv::Mat removed;  ///< pixels taken out (0/255, CV_8U)
+  int lines = 0;    ///< straight lines found
+};
+
+/// Removes the straight runs from a binary mask (non-zero = crack, CV_8U). Throws
+/// std::invalid_argument on an empty or non-8-bit mask.
+LineFilterResult suppressStraightLines(const cv::Mat& mask, const LineFilterOptions& opt = {});
+
+}  // namespace crackscan::seg
