@@ -274,7 +274,7 @@ void addSegmentCommand(CLI::App& app) {
   pr->add_option("--overlap", p_opt.overlap, "tile overlap [px]")->capture_default_str();
   pr->add_option("--tile-batch", p_opt.tile_batch, "tiles per forward pass")->capture_default_str();
   pr->add_option("--threshold", p_threshold, "mask threshold (default: the model's)");
-  pr->add_flag("--line-filter", p_opt.line_filter, "remove long straight runs (joints, saw cuts) from the mask");
+  pr->add_flag("--shape-filter", p_opt.shape_filter, "remove non-crack shapes from the mask: long straight lines (joints, saw cuts), compact blobs (pores)");
   pr->add_option("--threads", p_threads, "torch threads")->capture_default_str();
   pr->add_flag("--prob16", p_16, "write 16-bit probability PNGs (default 8-bit)");
   pr->callback([] {
@@ -321,7 +321,7 @@ void addSegmentCommand(CLI::App& app) {
   ev->add_option("--tile", e_opt.tile, "tile side [px]")->capture_default_str();
   ev->add_option("--overlap", e_opt.overlap, "tile overlap [px]")->capture_default_str();
   ev->add_option("--threshold", e_threshold, "mask threshold (default: the model's)");
-  ev->add_flag("--line-filter", e_opt.line_filter, "remove long straight runs (joints, saw cuts) from the masks");
+  ev->add_flag("--shape-filter", e_opt.shape_filter, "remove non-crack shapes from the masks: long straight lines (joints, saw cuts), compact blobs (pores)");
   ev->add_option("--threads", e_threads, "torch threads")->capture_default_str();
   ev->add_flag("--json", e_json, "JSON output");
   static RefinerArgs e_ref;

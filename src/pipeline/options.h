@@ -55,6 +55,10 @@ struct SegmentationOptions {
   int overlap = 128;       ///< [px] minimum tile overlap
   int tile_batch = 1;      ///< tiles per forward pass
   double threshold = -1;   ///< crack probability threshold (< 0: the model's own)
+  /// Remove long straight lines (formwork joints, saw cuts) and compact blobs (pores) from the
+  /// masks, and their probability
+  /// (seg/shape_filter.h, docs/segmentation.md).
+  bool shape_filter = false;
   int threads = 2;         ///< LibTorch threads
   void Check() const;
 };

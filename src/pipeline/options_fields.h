@@ -90,6 +90,7 @@ void visitFields(SegmentationOptions& o, V& v) {
   v("overlap", o.overlap, "[px] tile overlap");
   v("tile_batch", o.tile_batch, "tiles per forward pass");
   v("threshold", o.threshold, "probability threshold (< 0: the model's)");
+  v("shape_filter", o.shape_filter, "remove long straight lines (joints, saw cuts) and compact blobs (pores) from the masks");
   v("threads", o.threads, "LibTorch threads");
 }
 

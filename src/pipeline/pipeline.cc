@@ -559,6 +559,7 @@ class Runner {
     po.tile = so.tile;
     po.overlap = so.overlap;
     po.tile_batch = so.tile_batch;
+    po.shape_filter = so.shape_filter;
     std::uint64_t crack_px = 0;
     double used_downscale = so.downscale;
     for (std::size_t i = 0; i < kfs.size(); ++i) {
@@ -566,10 +567,12 @@ class Runner {
       cv::Mat img = readImageOrThrow(img_path, cv::IMREAD_COLOR);
       po.downscale = so.downscale > 0 ? so.downscale : std::max(1.0, static_cast<double>(img.cols) / so.auto_width_px);
       used_downscale = po.downscale;
-      const cv::Mat prob = seg::predictProbability(m.net, m.norm, img, po);
+      cv::Mat prob = seg::predictProbability(m.net, m.norm, img, po);
+      const cv::Mat mask = seg::binaryMask(prob, thr, po);
+      // Filtered-out pixels lose their probability too, so refinement and fusion agree.
+      if (po.shape_filter) prob.setTo(0, (prob > thr) & ~mask);
       cv::Mat p8;
       prob.convertTo(p8, CV_8U, 255.0);
-      const cv::Mat mask = prob > thr;
       crack_px += cv::countNonZero(mask);
       cv::imwrite(path(out_, std::string(StageFiles::kBaseProb) + "/" + kfs[i].name + ".png"), p8, kFastPng);
       cv::imwrite(path(out_, std::string(StageFiles::kBaseMasks) + "/" + kfs[i].name + ".png"), mask, kFastPng);

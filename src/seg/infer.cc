@@ -14,7 +14,7 @@ void PredictOptions::check() const {
   if (!(downscale > 0.0) || !std::isfinite(downscale))
     throw std::invalid_argument("PredictOptions.downscale must be > 0 (below 1 upsamples)");
   if (tile_batch < 1) throw std::invalid_argument("PredictOptions.tile_batch must be >= 1");
-  if (line_filter) line_filter_options.check();
+  if (shape_filter) shape_filter_options.check();
 }
 
 torch::Tensor imageToTensor(const cv::Mat& bgr, const Normalization& norm) {
@@ -132,7 +132,7 @@ cv::Mat predictProbability(DeepLabV3Plus& net, const Normalization& norm, const 
 
 cv::Mat binaryMask(const cv::Mat& prob, float threshold, const PredictOptions& opt) {
   cv::Mat mask = prob > threshold;
-  if (opt.line_filter) mask = suppressStraightLines(mask, opt.line_filter_options).mask;
+  if (opt.shape_filter) mask = filterCrackShapes(mask, opt.shape_filter_options).mask;
   return mask;
 }
 

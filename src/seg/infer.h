@@ -7,7 +7,7 @@
 
 #include "core/progress.h"
 #include "seg/dataset.h"
-#include "seg/line_filter.h"
+#include "seg/shape_filter.h"
 #include "seg/metrics.h"
 #include "seg/model.h"
 
@@ -18,8 +18,8 @@ struct PredictOptions {
   int overlap = 128;      ///< minimum overlap between neighbouring tiles [px]
   double downscale = 1;   ///< run the network at 1/downscale resolution (> 0; < 1 upsamples)
   int tile_batch = 1;     ///< tiles per forward pass
-  bool line_filter = false;  ///< binaryMask: remove long straight runs (joints, saw cuts)
-  LineFilterOptions line_filter_options;
+  bool shape_filter = false;  ///< binaryMask: remove straight lines and compact blobs
+  ShapeFilterOptions shape_filter_options;
   void check() const;
 };
 
@@ -30,7 +30,7 @@ torch::Tensor imageToTensor(const cv::Mat& bgr, const Normalization& norm);
 cv::Mat predictProbability(DeepLabV3Plus& net, const Normalization& norm, const cv::Mat& bgr,
                            const PredictOptions& opt = {});
 
-/// Binary mask (0/255) of `prob > threshold`, straight runs removed when opt.line_filter.
+/// Binary mask (0/255) of `prob > threshold`, non-crack shapes removed when opt.shape_filter.
 cv::Mat binaryMask(const cv::Mat& prob, float threshold, const PredictOptions& opt = {});
 
 /// Tile origins along one axis of length `n` (tile `t`, minimum overlap `o`), evenly spread.

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "seg/line_filter.h"
+#include "seg/shape_filter.h"
 
 using namespace crackscan::seg;
 
@@ -34,13 +34,13 @@ void drawBrokenLine(cv::Mat& m, cv::Point2d a, cv::Point2d b, int thickness, dou
 
 }  // namespace
 
-TEST(LineFilter, BrokenJointRemovedCrossingCrackKept) {
+TEST(ShapeFilter, BrokenJointRemovedCrossingCrackKept) {
   cv::Mat m = cv::Mat::zeros(512, 512, CV_8U), crack = m.clone(), joint = m.clone();
   drawCrack(crack, 250, 2);
   // Tilted by ~0.7 deg, as a joint under a slightly rotated camera.
   drawBrokenLine(joint, {120, 0}, {126, 511}, 2, 50, 14);
   m = crack | joint;
-  const LineFilterResult r = suppressStraightLines(m);
+  const ShapeFilterResult r = filterCrackShapes(m);
   EXPECT_EQ(r.lines, 1);
   const double joint_px = cv::countNonZero(joint & ~crack);
   const double crack_px = cv::countNonZero(crack);
@@ -50,37 +50,61 @@ TEST(LineFilter, BrokenJointRemovedCrossingCrackKept) {
   EXPECT_EQ(cv::countNonZero(r.mask & r.removed), 0);
 }
 
-TEST(LineFilter, MeanderingCracksAndShortLinesStay) {
+TEST(ShapeFilter, MeanderingCracksAndShortLinesStay) {
   cv::Mat m = cv::Mat::zeros(400, 600, CV_8U);
   drawCrack(m, 100, 3);
   drawCrack(m, 300, 1);
-  cv::line(m, {50, 180}, {130, 190}, cv::Scalar(255), 2);  // 80 px: shorter than 100 (0.25 x 400)
-  const LineFilterResult r = suppressStraightLines(m);
+  cv::line(m, {50, 180}, {130, 190}, cv::Scalar(255), 2);  // 80 px: shorter than 120 (0.3 x 400)
+  const ShapeFilterResult r = filterCrackShapes(m);
   EXPECT_EQ(r.lines, 0);
   EXPECT_EQ(cv::countNonZero(r.removed), 0);
   EXPECT_EQ(cv::countNonZero(r.mask), cv::countNonZero(m));
 }
 
-TEST(LineFilter, WideStraightJointRemovedWhole) {
+TEST(ShapeFilter, StraightJointRemovedWholeWideStraightCrackKept) {
   cv::Mat m = cv::Mat::zeros(300, 300, CV_8U);
-  cv::line(m, {0, 150}, {299, 146}, cv::Scalar(255), 5);
-  const LineFilterResult r = suppressStraightLines(m);
+  cv::line(m, {0, 150}, {299, 146}, cv::Scalar(255), 4);
+  ShapeFilterResult r = filterCrackShapes(m);
   EXPECT_GE(r.lines, 1);
   EXPECT_EQ(cv::countNonZero(r.mask), 0);
+  // 13 px wide (half-width 6.5 > 4): a wide crack's smooth centreline, not a joint.
+  m.setTo(0);
+  cv::line(m, {0, 150}, {299, 146}, cv::Scalar(255), 13);
+  r = filterCrackShapes(m);
+  EXPECT_EQ(r.lines, 0);
+  EXPECT_EQ(cv::countNonZero(r.mask), cv::countNonZero(m));
 }
 
-TEST(LineFilter, DegenerateInputs) {
-  EXPECT_THROW(suppressStraightLines(cv::Mat()), std::invalid_argument);
-  EXPECT_THROW(suppressStraightLines(cv::Mat::zeros(10, 10, CV_32F)), std::invalid_argument);
-  const LineFilterResult empty = suppressStraightLines(cv::Mat::zeros(64, 64, CV_8U));
+TEST(ShapeFilter, DegenerateInputs) {
+  EXPECT_THROW(filterCrackShapes(cv::Mat()), std::invalid_argument);
+  EXPECT_THROW(filterCrackShapes(cv::Mat::zeros(10, 10, CV_32F)), std::invalid_argument);
+  const ShapeFilterResult empty = filterCrackShapes(cv::Mat::zeros(64, 64, CV_8U));
   EXPECT_EQ(empty.lines, 0);
   EXPECT_EQ(cv::countNonZero(empty.mask), 0);
-  LineFilterOptions bad;
+  ShapeFilterOptions bad;
   bad.max_deviation_px = 0;
   try {
-    suppressStraightLines(cv::Mat::zeros(64, 64, CV_8U), bad);
+    filterCrackShapes(cv::Mat::zeros(64, 64, CV_8U), bad);
     FAIL() << "expected a throw";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("max_deviation_px"), std::string::npos);
   }
+}
+
+TEST(ShapeFilter, CompactBlobsRemovedThinCracksKept) {
+  cv::Mat m = cv::Mat::zeros(300, 300, CV_8U), crack = m.clone();
+  drawCrack(crack, 150, 2);
+  m = crack.clone();
+  cv::circle(m, {60, 40}, 8, cv::Scalar(255), cv::FILLED);         // a pore
+  cv::ellipse(m, {200, 60}, {14, 7}, 30, 0, 360, cv::Scalar(255), cv::FILLED);  // a stain
+  cv::line(m, {230, 250}, {250, 262}, cv::Scalar(255), 1);         // a short crack piece stays
+  ShapeFilterResult r = filterCrackShapes(m);
+  EXPECT_EQ(r.blobs, 2);
+  EXPECT_EQ(cv::countNonZero(r.mask & ~crack), cv::countNonZero(m(cv::Rect(220, 240, 40, 30))));
+  EXPECT_EQ(cv::countNonZero(crack & ~r.mask), 0);
+  ShapeFilterOptions keep;
+  keep.blobs = false;
+  r = filterCrackShapes(m, keep);
+  EXPECT_EQ(r.blobs, 0);
+  EXPECT_EQ(cv::countNonZero(r.mask), cv::countNonZero(m));
 }

@@ -1,4 +1,4 @@
-#include "seg/line_filter.h"
+#include "seg/shape_filter.h"
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/ximgproc.hpp>
@@ -11,10 +11,10 @@
 
 namespace crackscan::seg {
 
-void LineFilterOptions::check() const {
+void ShapeFilterOptions::check() const {
   auto require = [](bool ok, const char* name, double v) {
     if (!ok)
-      throw std::invalid_argument(std::string("LineFilterOptions.") + name + " invalid: " + std::to_string(v));
+      throw std::invalid_argument(std::string("ShapeFilterOptions.") + name + " invalid: " + std::to_string(v));
   };
   require(min_length_fraction >= 0 && min_length_fraction <= 1, "min_length_fraction", min_length_fraction);
   require(min_length_px >= 8, "min_length_px", min_length_px);
@@ -23,6 +23,8 @@ void LineFilterOptions::check() const {
   require(min_piece_px >= 0, "min_piece_px", min_piece_px);
   require(angle_step_deg > 0 && angle_step_deg <= 5, "angle_step_deg", angle_step_deg);
   require(max_lines >= 1, "max_lines", max_lines);
+  require(max_half_width_px > 0, "max_half_width_px", max_half_width_px);
+  require(min_elongation >= 0, "min_elongation", min_elongation);
 }
 
 namespace {
@@ -43,27 +45,41 @@ Line fitLine(const std::vector<cv::Point>& pts) {
 
 }  // namespace
 
-LineFilterResult suppressStraightLines(const cv::Mat& mask, const LineFilterOptions& opt) {
+ShapeFilterResult filterCrackShapes(const cv::Mat& mask, const ShapeFilterOptions& opt) {
   opt.check();
   if (mask.empty() || mask.type() != CV_8UC1)
-    throw std::invalid_argument("suppressStraightLines: mask must be a non-empty 8-bit single-channel image");
-  LineFilterResult res;
+    throw std::invalid_argument("filterCrackShapes: mask must be a non-empty 8-bit single-channel image");
+  ShapeFilterResult res;
   const cv::Mat bin = mask > 0;
   res.removed = cv::Mat::zeros(mask.size(), CV_8U);
   res.mask = bin.clone();
   const double min_len =
       std::max(opt.min_length_px, opt.min_length_fraction * std::min(mask.cols, mask.rows));
-  if (cv::countNonZero(bin) < min_len) return res;
+  if (cv::countNonZero(bin) == 0) return res;
 
   cv::Mat skeleton;
   cv::ximgproc::thinning(bin, skeleton, cv::ximgproc::THINNING_GUOHALL);
   std::vector<cv::Point> skel_pts;
   cv::findNonZero(skeleton, skel_pts);
+  cv::Mat dist;
+  cv::distanceTransform(bin, dist, cv::DIST_L2, 3);
+  // 90th percentile of the half-width at the given centreline pixels: a crossing crack's blob
+  // should not widen a line's band.
+  auto halfWidth = [&](const std::vector<cv::Point>& pts) {
+    std::vector<float> w;
+    for (const auto& p : pts) w.push_back(dist.at<float>(p));
+    if (w.empty()) return 0.f;
+    auto it = w.begin() + static_cast<std::ptrdiff_t>(0.9 * (w.size() - 1));
+    std::nth_element(w.begin(), it, w.end());
+    return *it;
+  };
   // Hough votes are centreline pixels in a 1 px rho bin; the refit band is wider.
   std::vector<cv::Vec3f> hough;
-  cv::HoughLines(skeleton, hough, 1.0, opt.angle_step_deg * CV_PI / 180.0,
-                 std::max(8, static_cast<int>(0.6 * min_len)));
+  if (opt.lines && static_cast<double>(skel_pts.size()) >= min_len)
+    cv::HoughLines(skeleton, hough, 1.0, opt.angle_step_deg * CV_PI / 180.0,
+                   std::max(8, static_cast<int>(0.6 * min_len)));
   std::vector<Line> lines;
+  std::vector<double> band;  // half-width of each line's removal band [px]
   for (const auto& h : hough) {
     if (static_cast<int>(lines.size()) >= opt.max_lines) break;
     const double rho = h[0], theta = h[1];
@@ -77,14 +93,19 @@ LineFilterResult suppressStraightLines(const cv::Mat& mask, const LineFilterOpti
       l = fitLine(on);
     }
     if (static_cast<double>(on.size()) < min_len) continue;
+    const double hw = halfWidth(on);
+    if (hw > opt.max_half_width_px) continue;  // a wide crack's smooth centreline, not a joint
     bool duplicate = false;  // HoughLines returns neighbouring bins of one line too
     for (const auto& k : lines)
       if (std::abs(k.normal.dot(l.normal)) > std::cos(2.0 * CV_PI / 180.0) && k.distance(cv::Point(l.point)) < 3.0)
         duplicate = true;
-    if (!duplicate) lines.push_back(l);
+    if (!duplicate) {
+      lines.push_back(l);
+      band.push_back(hw + opt.max_deviation_px);
+    }
   }
   res.lines = static_cast<int>(lines.size());
-  if (lines.empty()) return res;
+  if (lines.empty() && !opt.blobs) return res;
 
   cv::Mat labels;
   const int n = cv::connectedComponents(bin, labels, 8, CV_32S);
@@ -99,25 +120,27 @@ LineFilterResult suppressStraightLines(const cv::Mat& mask, const LineFilterOpti
     ++skel_count[c];
     if (onAnyLine(p)) ++on_count[c];
   }
-  cv::Mat dist;
-  cv::distanceTransform(bin, dist, cv::DIST_L2, 3);
-  // Band half-width per line: the mask's half-width at its on-line centreline (90th percentile).
-  std::vector<double> band(lines.size(), opt.max_deviation_px);
-  for (std::size_t i = 0; i < lines.size(); ++i) {
-    std::vector<float> w;
-    for (const auto& p : skel_pts)
-      if (lines[i].distance(p) <= opt.max_deviation_px) w.push_back(dist.at<float>(p));
-    if (w.empty()) continue;
-    auto it = w.begin() + static_cast<std::ptrdiff_t>(0.9 * (w.size() - 1));
-    std::nth_element(w.begin(), it, w.end());
-    band[i] = *it + opt.max_deviation_px;
+  // Compact blobs: centreline length (pixel count) against the largest width (2 x max distance).
+  std::vector<char> blob(n, 0);
+  if (opt.blobs) {
+    std::vector<float> max_dist(n, 0.f);
+    for (int y = 0; y < bin.rows; ++y)
+      for (int x = 0; x < bin.cols; ++x) {
+        const int c = labels.at<int>(y, x);
+        if (c) max_dist[c] = std::max(max_dist[c], dist.at<float>(y, x));
+      }
+    for (int c = 1; c < n; ++c)
+      if (skel_count[c] < opt.min_elongation * 2.0 * max_dist[c]) {
+        blob[c] = 1;
+        ++res.blobs;
+      }
   }
   for (int y = 0; y < bin.rows; ++y)
     for (int x = 0; x < bin.cols; ++x) {
       const int c = labels.at<int>(y, x);
-      if (c == 0 || on_count[c] == 0) continue;
-      bool drop = on_count[c] >= opt.component_fraction * skel_count[c];
-      if (!drop && on_count[c] >= opt.min_piece_px)
+      if (c == 0) continue;
+      bool drop = blob[c] || (on_count[c] > 0 && on_count[c] >= opt.component_fraction * skel_count[c]);
+      if (!drop && on_count[c] > 0 && on_count[c] >= opt.min_piece_px)
         for (std::size_t i = 0; i < lines.size() && !drop; ++i) drop = lines[i].distance({x, y}) <= band[i];
       if (drop) {
         res.removed.at<uchar>(y, x) = 255;
