@@ -57,8 +57,19 @@ ShapeFilterResult filterCrackShapes(const cv::Mat& mask, const ShapeFilterOption
       std::max(opt.min_length_px, opt.min_length_fraction * std::min(mask.cols, mask.rows));
   if (cv::countNonZero(bin) == 0) return res;
 
-  cv::Mat skeleton;
-  cv::ximgproc::thinning(bin, skeleton, cv::ximgproc::THINNING_GUOHALL);
+  // Thinning per component inside its bounding box: masks are sparse, and thinning the whole
+  // 12 MP frame costs ~3 s against ~0.1 s this way.
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(bin, labels, stats, centroids, 8, CV_32S);
+  cv::Mat skeleton = cv::Mat::zeros(bin.size(), CV_8U);
+  for (int c = 1; c < n; ++c) {
+    const cv::Rect box = cv::Rect(stats.at<int>(c, cv::CC_STAT_LEFT) - 1, stats.at<int>(c, cv::CC_STAT_TOP) - 1,
+                                  stats.at<int>(c, cv::CC_STAT_WIDTH) + 2, stats.at<int>(c, cv::CC_STAT_HEIGHT) + 2) &
+                         cv::Rect(0, 0, bin.cols, bin.rows);
+    cv::Mat piece = labels(box) == c, thin;
+    cv::ximgproc::thinning(piece, thin, cv::ximgproc::THINNING_GUOHALL);
+    skeleton(box) |= thin;
+  }
   std::vector<cv::Point> skel_pts;
   cv::findNonZero(skeleton, skel_pts);
   cv::Mat dist;
@@ -107,8 +118,6 @@ ShapeFilterResult filterCrackShapes(const cv::Mat& mask, const ShapeFilterOption
   res.lines = static_cast<int>(lines.size());
   if (lines.empty() && !opt.blobs) return res;
 
-  cv::Mat labels;
-  const int n = cv::connectedComponents(bin, labels, 8, CV_32S);
   std::vector<int> skel_count(n, 0), on_count(n, 0);
   auto onAnyLine = [&](const cv::Point& p) {
     for (const auto& l : lines)
@@ -120,33 +129,36 @@ ShapeFilterResult filterCrackShapes(const cv::Mat& mask, const ShapeFilterOption
     ++skel_count[c];
     if (onAnyLine(p)) ++on_count[c];
   }
-  // Compact blobs: centreline length (pixel count) against the largest width (2 x max distance).
-  std::vector<char> blob(n, 0);
-  if (opt.blobs) {
-    std::vector<float> max_dist(n, 0.f);
-    for (int y = 0; y < bin.rows; ++y)
-      for (int x = 0; x < bin.cols; ++x) {
-        const int c = labels.at<int>(y, x);
-        if (c) max_dist[c] = std::max(max_dist[c], dist.at<float>(y, x));
-      }
-    for (int c = 1; c < n; ++c)
-      if (skel_count[c] < opt.min_elongation * 2.0 * max_dist[c]) {
-        blob[c] = 1;
-        ++res.blobs;
+  auto box = [&](int c) {
+    return cv::Rect(stats.at<int>(c, cv::CC_STAT_LEFT), stats.at<int>(c, cv::CC_STAT_TOP),
+                    stats.at<int>(c, cv::CC_STAT_WIDTH), stats.at<int>(c, cv::CC_STAT_HEIGHT));
+  };
+  // Each component is visited inside its bounding box only.
+  for (int c = 1; c < n; ++c) {
+    const cv::Rect b = box(c);
+    // Compact blob: centreline length (pixel count) against the largest width (2 x max distance).
+    bool whole = false;
+    if (opt.blobs) {
+      double max_dist = 0;
+      cv::minMaxLoc(dist(b), nullptr, &max_dist, nullptr, nullptr, labels(b) == c);
+      whole = skel_count[c] < opt.min_elongation * 2.0 * max_dist;
+      res.blobs += whole;
+    }
+    if (!whole && on_count[c] == 0) continue;
+    whole = whole || on_count[c] >= opt.component_fraction * skel_count[c];
+    const bool band_only = !whole && on_count[c] >= opt.min_piece_px;
+    if (!whole && !band_only) continue;
+    for (int y = b.y; y < b.y + b.height; ++y)
+      for (int x = b.x; x < b.x + b.width; ++x) {
+        if (labels.at<int>(y, x) != c) continue;
+        bool drop = whole;
+        for (std::size_t i = 0; i < lines.size() && !drop; ++i) drop = lines[i].distance({x, y}) <= band[i];
+        if (drop) {
+          res.removed.at<uchar>(y, x) = 255;
+          res.mask.at<uchar>(y, x) = 0;
+        }
       }
   }
-  for (int y = 0; y < bin.rows; ++y)
-    for (int x = 0; x < bin.cols; ++x) {
-      const int c = labels.at<int>(y, x);
-      if (c == 0) continue;
-      bool drop = blob[c] || (on_count[c] > 0 && on_count[c] >= opt.component_fraction * skel_count[c]);
-      if (!drop && on_count[c] > 0 && on_count[c] >= opt.min_piece_px)
-        for (std::size_t i = 0; i < lines.size() && !drop; ++i) drop = lines[i].distance({x, y}) <= band[i];
-      if (drop) {
-        res.removed.at<uchar>(y, x) = 255;
-        res.mask.at<uchar>(y, x) = 0;
-      }
-    }
   return res;
 }
 
