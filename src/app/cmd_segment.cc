@@ -341,6 +341,9 @@ void addSegmentCommand(CLI::App& app) {
     j["model"] = path;
     j["threshold"] = thr;
     if (e_ref.refiner != "none") {
+      if (e_opt.shape_filter)
+        throw std::invalid_argument("segment eval: --shape-filter is not supported with --refiner " + e_ref.refiner +
+                                    " (the refiner starts from the unfiltered probability)");
       // Base prediction, then refinement; every merge x QA variant from the same crops.
       const auto ropt = e_ref.options(thr);
       auto segmenter = e_ref.makeSegmenter();

@@ -106,7 +106,7 @@ double uni(std::mt19937_64& rng, double a, double b) {
 }
 
 /// Blend the crack pixels (and a 1 px rim) towards the background, taken as a grey closing
-/// that removes dark structures up to ~9 px wide: I' = I + k (B - I).
+/// that removes dark structures narrower than 11 px: I' = I + k (B - I).
 void fadeCracks(Sample& o, double k) {
   if (k <= 0 || cv::countNonZero(o.mask) == 0) return;
   cv::Mat background, region;
