@@ -57,8 +57,8 @@ ShapeFilterResult filterCrackShapes(const cv::Mat& mask, const ShapeFilterOption
       std::max(opt.min_length_px, opt.min_length_fraction * std::min(mask.cols, mask.rows));
   if (cv::countNonZero(bin) == 0) return res;
 
-  // Thinning per component inside its bounding box: masks are sparse, and thinning the whole
-  // 12 MP frame costs ~3 s against ~0.1 s this way.
+  // Thinning per component inside its bounding box: masks are sparse, and thinning iterates
+  // over every pixel of the image it is given.
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(bin, labels, stats, centroids, 8, CV_32S);
   cv::Mat skeleton = cv::Mat::zeros(bin.size(), CV_8U);
