@@ -195,6 +195,9 @@ void addSegmentCommand(CLI::App& app) {
   tr->add_option("--val", t.val, "validation roots (repeatable)");
   tr->add_option("--val-fraction", t.val_fraction, "hold out this fraction of --data for validation")
       ->capture_default_str();
+  tr->add_option("--val-seed", t.val_seed,
+                 "seed of the --val-fraction hold-out (-1 = --seed + 7; a fine-tune passes its parent's)")
+      ->capture_default_str();
   tr->add_option("--shots", t.subset, "K-shot: use K images of --data (0 = all), fixed --shots-seed")
       ->capture_default_str();
   tr->add_option("--shots-seed", t.subset_seed, "seed of the K-shot subset")->capture_default_str();
@@ -230,6 +233,10 @@ void addSegmentCommand(CLI::App& app) {
       ->capture_default_str();
   tr->add_option("--fade-max", t.aug.fade_max, "largest fade towards the background (0-1)")
       ->capture_default_str();
+  tr->add_option("--clahe", t.clahe_clip,
+                 "input CLAHE clip limit of the trained model (0 = off; -1 = the --init model's)")
+      ->capture_default_str();
+  tr->add_option("--clahe-tile", t.clahe_tile_px, "[px] input CLAHE tile side (0 = keep)")->capture_default_str();
   tr->add_option("--seed", t.seed, "random seed")->capture_default_str();
   tr->add_option("--threads", threads, "torch threads")->capture_default_str();
   tr->add_option("--out", t.out_dir, "output folder")->required();
@@ -238,6 +245,7 @@ void addSegmentCommand(CLI::App& app) {
   tr->add_option("--val-tile", t.val_predict.tile, "validation tile [px]")->capture_default_str();
   tr->callback([] {
     t.threads = threads;
+    t.command_line = commandLine();
     const auto start = std::chrono::steady_clock::now();
     auto cb = [start](const seg::TrainEvent& e) {
       const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -266,6 +274,8 @@ void addSegmentCommand(CLI::App& app) {
   static bool p_16 = false;
   static float p_threshold = -1;
   static int p_threads = 2;
+  static float p_clahe = -1;
+  static int p_clahe_tile = 0;
   pr->add_option("--model", p_model, "model .pt (default: models/crackseg-default.pt)");
   pr->add_option("--in", p_in, "image or folder")->required();
   pr->add_option("--out", p_out, "output folder")->required();
@@ -274,6 +284,9 @@ void addSegmentCommand(CLI::App& app) {
   pr->add_option("--overlap", p_opt.overlap, "tile overlap [px]")->capture_default_str();
   pr->add_option("--tile-batch", p_opt.tile_batch, "tiles per forward pass")->capture_default_str();
   pr->add_option("--threshold", p_threshold, "mask threshold (default: the model's)");
+  pr->add_option("--clahe", p_clahe, "input CLAHE clip limit: -1 = the model's, 0 = off (docs/segmentation.md)")->capture_default_str();
+  pr->add_option("--clahe-tile", p_clahe_tile, "[px at the network's resolution] input CLAHE tile side (0 = the model's)")->capture_default_str();
+  pr->add_option("--tta", p_opt.tta, "test-time augmentation: average 1, 2 (mirror), 4 (flips) or 8 (flips, transposes) views")->check(CLI::IsMember({1, 2, 4, 8}))->capture_default_str();
   pr->add_flag("--shape-filter", p_opt.shape_filter, "remove non-crack shapes from the mask: long straight lines (joints, saw cuts), compact blobs (pores)");
   pr->add_option("--threads", p_threads, "torch threads")->capture_default_str();
   pr->add_flag("--prob16", p_16, "write 16-bit probability PNGs (default 8-bit)");
@@ -281,10 +294,14 @@ void addSegmentCommand(CLI::App& app) {
     torch::set_num_threads(p_threads);
     const std::string path = p_model.empty() ? defaultModelPath() : p_model;
     auto m = seg::loadModel(path);
+    if (p_clahe >= 0) m.norm.clahe_clip = p_clahe;
+    if (p_clahe_tile > 0) m.norm.clahe_tile_px = p_clahe_tile;
+    m.norm.check();
     const float thr = p_threshold >= 0 ? p_threshold : m.threshold;
     ensureDirectory(p_out);
     const auto files = listImages(p_in);
-    spdlog::info("predict: {} image(s) with {} (threshold {})", files.size(), path, thr);
+    spdlog::info("predict: {} image(s) with {} (threshold {}, input CLAHE {})", files.size(), path, thr,
+                 m.norm.clahe_clip > 0 ? fmt::format("clip {} tile {} px", m.norm.clahe_clip, m.norm.clahe_tile_px) : "off");
     ProgressBar bar("segment predict");
     double mp = 0, secs = 0;
     for (size_t i = 0; i < files.size(); ++i) {
@@ -314,6 +331,8 @@ void addSegmentCommand(CLI::App& app) {
   static bool e_json = false;
   static float e_threshold = -1;
   static int e_threads = 2;
+  static float e_clahe = -1;
+  static int e_clahe_tile = 0;
   ev->add_option("--model", e_model, "model .pt (default: models/crackseg-default.pt)");
   ev->add_option("--data", e_data, "labelled roots (images/ + masks/), repeatable; one row each + total")
       ->required();
@@ -321,6 +340,9 @@ void addSegmentCommand(CLI::App& app) {
   ev->add_option("--tile", e_opt.tile, "tile side [px]")->capture_default_str();
   ev->add_option("--overlap", e_opt.overlap, "tile overlap [px]")->capture_default_str();
   ev->add_option("--threshold", e_threshold, "mask threshold (default: the model's)");
+  ev->add_option("--clahe", e_clahe, "input CLAHE clip limit: -1 = the model's, 0 = off (docs/segmentation.md)")->capture_default_str();
+  ev->add_option("--clahe-tile", e_clahe_tile, "[px at the network's resolution] input CLAHE tile side (0 = the model's)")->capture_default_str();
+  ev->add_option("--tta", e_opt.tta, "test-time augmentation: average 1, 2 (mirror), 4 (flips) or 8 (flips, transposes) views")->check(CLI::IsMember({1, 2, 4, 8}))->capture_default_str();
   ev->add_flag("--shape-filter", e_opt.shape_filter, "remove non-crack shapes from the masks: long straight lines (joints, saw cuts), compact blobs (pores)");
   ev->add_option("--threads", e_threads, "torch threads")->capture_default_str();
   ev->add_flag("--json", e_json, "JSON output");
@@ -336,10 +358,18 @@ void addSegmentCommand(CLI::App& app) {
     torch::set_num_threads(e_threads);
     const std::string path = e_model.empty() ? defaultModelPath() : e_model;
     auto m = seg::loadModel(path);
+    if (e_clahe >= 0) m.norm.clahe_clip = e_clahe;
+    if (e_clahe_tile > 0) m.norm.clahe_tile_px = e_clahe_tile;
+    m.norm.check();
     const float thr = e_threshold >= 0 ? e_threshold : m.threshold;
     nlohmann::json j;
     j["model"] = path;
     j["threshold"] = thr;
+    j["downscale"] = e_opt.downscale;
+    j["tta"] = e_opt.tta;
+    j["clahe_clip"] = m.norm.clahe_clip;
+    j["clahe_tile_px"] = m.norm.clahe_tile_px;
+    j["shape_filter"] = e_opt.shape_filter;
     if (e_ref.refiner != "none") {
       if (e_opt.shape_filter)
         throw std::invalid_argument("segment eval: --shape-filter is not supported with --refiner " + e_ref.refiner +

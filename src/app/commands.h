@@ -2,12 +2,20 @@
 // Each sub-command lives in its own cmd_*.cc: it only parses options and calls library code.
 #include <CLI/CLI.hpp>
 
+#include <string>
+
 namespace crackscan::app {
 
 /// Global flags shared by all commands.
 struct GlobalOptions {
   std::string log_level = "info";
 };
+
+/// This process's command line, shell-quoted; main() sets it, `segment train` records it in the model JSON.
+inline std::string& commandLine() {
+  static std::string line;
+  return line;
+}
 
 void addSimulateCommand(CLI::App& app);    // cmd_simulate.cc (sim)
 void addDemoCommand(CLI::App& app);        // cmd_run.cc (sim + pipeline): simulate demo, run everything

@@ -5,6 +5,7 @@
 #include <exception>
 #include <iostream>
 #include <memory>
+#include <string>
 
 #include "app/commands.h"
 
@@ -38,6 +39,16 @@ int main(int argc, char** argv) {
   crackscan::app::addFuseCommand(app);
   crackscan::app::addCleanCommand(app);
 
+  for (int i = 0; i < argc; ++i) {
+    std::string a = argv[i];
+    // Single-quote what the shell would split or expand, so the recorded line runs as it is.
+    if (a.empty() || a.find_first_of(" \t\n'\"\\$`*?[]{}()<>|&;#~!") != std::string::npos) {
+      std::string q = "'";
+      for (char c : a) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+      a = q + "'";
+    }
+    crackscan::app::commandLine() += (i ? " " : "") + a;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

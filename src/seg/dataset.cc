@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <stdexcept>
+#include <string>
 
 namespace crackscan::seg {
 
@@ -85,6 +86,44 @@ std::vector<SamplePath> selectSubset(const std::vector<SamplePath>& all, std::si
   std::vector<SamplePath> out;
   for (auto i : idx) out.push_back(all[i]);
   return out;
+}
+
+void Normalization::check() const {
+  for (int c = 0; c < 3; ++c)
+    if (!(std[c] > 0) || !std::isfinite(mean[c]))
+      throw std::invalid_argument("Normalization: std must be > 0 and mean finite (channel " + std::to_string(c) + ")");
+  if (!(clahe_clip >= 0) || !std::isfinite(clahe_clip))
+    throw std::invalid_argument("Normalization.clahe_clip must be >= 0 (0 = off), got " + std::to_string(clahe_clip));
+  if (clahe_tile_px < 8)
+    throw std::invalid_argument("Normalization.clahe_tile_px must be >= 8, got " + std::to_string(clahe_tile_px));
+}
+
+cv::Mat equalizeContrast(const cv::Mat& bgr, const Normalization& norm) {
+  if (norm.clahe_clip <= 0) return bgr;
+  const int gx = std::max(1, static_cast<int>(std::lround(static_cast<double>(bgr.cols) / norm.clahe_tile_px)));
+  const int gy = std::max(1, static_cast<int>(std::lround(static_cast<double>(bgr.rows) / norm.clahe_tile_px)));
+  cv::Mat lab;
+  cv::cvtColor(bgr, lab, cv::COLOR_BGR2Lab);
+  std::vector<cv::Mat> ch;
+  cv::split(lab, ch);
+  cv::createCLAHE(norm.clahe_clip, cv::Size(gx, gy))->apply(ch[0], ch[0]);
+  cv::merge(ch, lab);
+  cv::Mat out;
+  cv::cvtColor(lab, out, cv::COLOR_Lab2BGR);
+  return out;
+}
+
+HoldOutSplit holdOut(const std::vector<SamplePath>& all, double fraction, std::uint64_t seed) {
+  if (!(fraction >= 0 && fraction < 1))
+    throw std::invalid_argument("holdOut: fraction must be in [0, 1) (got " + std::to_string(fraction) + ")");
+  HoldOutSplit s;
+  s.val = selectSubset(all, static_cast<std::size_t>(std::lround(fraction * all.size())), seed);
+  for (const auto& p : all) {
+    bool in_val = false;
+    for (const auto& v : s.val) in_val |= v.image == p.image;
+    if (!in_val) s.train.push_back(p);
+  }
+  return s;
 }
 
 void AugmentOptions::check() const {

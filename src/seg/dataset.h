@@ -37,6 +37,13 @@ std::vector<Sample> loadSamples(const std::vector<SamplePath>& paths);
 std::vector<SamplePath> selectSubset(const std::vector<SamplePath>& all, std::size_t n,
                                      std::uint64_t seed);
 
+/// `all` split into training and a held-out validation subset of round(fraction x size) samples
+/// (selectSubset with `seed`); both keep `all`'s order.
+struct HoldOutSplit {
+  std::vector<SamplePath> train, val;
+};
+HoldOutSplit holdOut(const std::vector<SamplePath>& all, double fraction, std::uint64_t seed);
+
 struct AugmentOptions {
   int crop = 256;                  ///< output side [px]
   double scale_min = 0.7;          ///< random zoom range (log-uniform)
@@ -68,9 +75,18 @@ struct AugmentOptions {
 Sample augment(const Sample& s, const AugmentOptions& opt, std::mt19937_64& rng);
 
 /// Image normalisation stored with a model: x' = (x / 255 - mean) / std, per RGB channel.
+/// Network input: optional local contrast equalisation, then per-channel (x/255 - mean) / std.
 struct Normalization {
   float mean[3] = {0.5f, 0.5f, 0.5f};
   float std[3] = {0.25f, 0.25f, 0.25f};
+  /// CLAHE clip limit on the Lab lightness before normalising (0 = off). Faint, thin cracks on
+  /// bright low-contrast concrete reach the contrast of the training cracks (docs/segmentation.md).
+  float clahe_clip = 0.0f;
+  int clahe_tile_px = 64;  ///< [px, at the network's resolution] CLAHE tile side
+  void check() const;
 };
+
+/// `bgr` with CLAHE on its Lab lightness (tiles of about `tile_px`), or `bgr` itself when off.
+cv::Mat equalizeContrast(const cv::Mat& bgr, const Normalization& norm);
 
 }  // namespace crackscan::seg

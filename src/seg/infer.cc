@@ -14,6 +14,8 @@ void PredictOptions::check() const {
   if (!(downscale > 0.0) || !std::isfinite(downscale))
     throw std::invalid_argument("PredictOptions.downscale must be > 0 (below 1 upsamples)");
   if (tile_batch < 1) throw std::invalid_argument("PredictOptions.tile_batch must be >= 1");
+  if (tta != 1 && tta != 2 && tta != 4 && tta != 8)
+    throw std::invalid_argument("PredictOptions.tta must be 1, 2, 4 or 8 (got " + std::to_string(tta) + ")");
   if (shape_filter) shape_filter_options.check();
 }
 
@@ -21,7 +23,7 @@ torch::Tensor imageToTensor(const cv::Mat& bgr, const Normalization& norm) {
   if (bgr.empty() || bgr.type() != CV_8UC3)
     throw std::invalid_argument("imageToTensor: expected a non-empty 8-bit BGR image");
   cv::Mat rgb;
-  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  cv::cvtColor(equalizeContrast(bgr, norm), rgb, cv::COLOR_BGR2RGB);
   auto t = torch::from_blob(rgb.data, {rgb.rows, rgb.cols, 3}, torch::kUInt8)
                .permute({2, 0, 1})
                .to(torch::kFloat32)
@@ -71,20 +73,9 @@ std::vector<float> ramp(int n, int o, bool lo, bool hi) {
   return w;
 }
 
-}  // namespace
-
-cv::Mat predictProbability(DeepLabV3Plus& net, const Normalization& norm, const cv::Mat& bgr,
-                           const PredictOptions& opt) {
-  opt.check();
-  torch::InferenceMode guard;
-  cv::Mat src = bgr;
-  if (opt.downscale != 1.0) {
-    // Area averaging to shrink; bicubic to enlarge thin cracks for a network trained on wider ones.
-    cv::resize(bgr, src,
-               cv::Size(std::max(1, static_cast<int>(std::lround(bgr.cols / opt.downscale))),
-                        std::max(1, static_cast<int>(std::lround(bgr.rows / opt.downscale)))),
-               0, 0, opt.downscale > 1.0 ? cv::INTER_AREA : cv::INTER_CUBIC);
-  }
+// Tiled probability of `src` at the network's resolution.
+cv::Mat tiledProbability(DeepLabV3Plus& net, const Normalization& norm, const cv::Mat& src,
+                         const PredictOptions& opt) {
   const torch::Tensor x = imageToTensor(src, norm);
   const int H = src.rows, W = src.cols;
   cv::Mat prob;
@@ -125,6 +116,52 @@ cv::Mat predictProbability(DeepLabV3Plus& net, const Normalization& norm, const 
     }
     cv::divide(acc, wsum, prob);
   }
+  return prob;
+}
+
+// View k of the dihedral group: bits 0/1 mirror columns/rows, bit 2 transposes (applied first).
+cv::Mat dihedral(const cv::Mat& m, int k) {
+  cv::Mat t = m;
+  if (k & 4) cv::transpose(m, t);
+  if ((k & 3) == 0) return t;
+  cv::Mat out;
+  cv::flip(t, out, (k & 3) == 1 ? 1 : (k & 3) == 2 ? 0 : -1);
+  return out;
+}
+
+cv::Mat dihedralInverse(const cv::Mat& m, int k) {
+  cv::Mat t = m;
+  if (k & 3) cv::flip(m, t, (k & 3) == 1 ? 1 : (k & 3) == 2 ? 0 : -1);
+  if (!(k & 4)) return t;
+  cv::Mat out;
+  cv::transpose(t, out);
+  return out;
+}
+
+}  // namespace
+
+cv::Mat predictProbability(DeepLabV3Plus& net, const Normalization& norm, const cv::Mat& bgr,
+                           const PredictOptions& opt) {
+  opt.check();
+  torch::InferenceMode guard;
+  cv::Mat src = bgr;
+  if (opt.downscale != 1.0) {
+    // Area averaging to shrink; bicubic to enlarge thin cracks for a network trained on wider ones.
+    cv::resize(bgr, src,
+               cv::Size(std::max(1, static_cast<int>(std::lround(bgr.cols / opt.downscale))),
+                        std::max(1, static_cast<int>(std::lround(bgr.rows / opt.downscale)))),
+               0, 0, opt.downscale > 1.0 ? cv::INTER_AREA : cv::INTER_CUBIC);
+  }
+  // Views 0, 1, 3, 2 first so that tta = 2 mirrors and tta = 4 covers all flips.
+  static const int kOrder[8] = {0, 1, 3, 2, 4, 5, 7, 6};
+  cv::Mat prob;
+  for (int v = 0; v < opt.tta; ++v) {
+    const int k = kOrder[v];
+    cv::Mat p = dihedralInverse(tiledProbability(net, norm, dihedral(src, k), opt), k);
+    if (prob.empty()) prob = p;
+    else prob += p;
+  }
+  if (opt.tta > 1) prob /= static_cast<double>(opt.tta);
   if (prob.size() != bgr.size())
     cv::resize(prob, prob, bgr.size(), 0, 0, prob.cols > bgr.cols ? cv::INTER_AREA : cv::INTER_LINEAR);
   return prob;

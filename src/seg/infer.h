@@ -18,6 +18,9 @@ struct PredictOptions {
   int overlap = 128;      ///< minimum overlap between neighbouring tiles [px]
   double downscale = 1;   ///< run the network at 1/downscale resolution (> 0; < 1 upsamples)
   int tile_batch = 1;     ///< tiles per forward pass
+  /// Test-time augmentation: average over 1 (off), 2 (+ mirror), 4 (+ flips) or 8 (+ transposes)
+  /// views of the dihedral group; costs that many forward passes.
+  int tta = 1;
   bool shape_filter = false;  ///< binaryMask: remove straight lines and compact blobs
   ShapeFilterOptions shape_filter_options;
   void check() const;

@@ -66,6 +66,7 @@ void saveModel(DeepLabV3Plus& net, const Normalization& norm, float threshold,
                 {"scale", 1.0 / 255.0},
                 {"mean", {norm.mean[0], norm.mean[1], norm.mean[2]}},
                 {"std", {norm.std[0], norm.std[1], norm.std[2]}}};
+  if (norm.clahe_clip > 0) j["input"]["clahe"] = {{"clip", norm.clahe_clip}, {"tile_px", norm.clahe_tile_px}};
   j["threshold"] = threshold;
   j["weights"] = std::filesystem::path(weights_path).filename().string();
   torch::serialize::OutputArchive a;
@@ -142,10 +143,19 @@ LoadedModel loadModel(const std::string& weights_path) {
     throw std::runtime_error("model: '" + meta_path + "' has no 'model' section");
   const SegModelConfig cfg = configFromJson(m.meta.at("model"));
   if (m.meta.contains("input")) {
-    const auto& in_j = m.meta.at("input");
-    for (int c = 0; c < 3; ++c) {
-      if (in_j.contains("mean")) m.norm.mean[c] = in_j.at("mean").at(c).get<float>();
-      if (in_j.contains("std")) m.norm.std[c] = in_j.at("std").at(c).get<float>();
+    try {
+      const auto& in_j = m.meta.at("input");
+      for (int c = 0; c < 3; ++c) {
+        if (in_j.contains("mean")) m.norm.mean[c] = in_j.at("mean").at(c).get<float>();
+        if (in_j.contains("std")) m.norm.std[c] = in_j.at("std").at(c).get<float>();
+      }
+      if (in_j.contains("clahe")) {
+        m.norm.clahe_clip = in_j.at("clahe").at("clip").get<float>();
+        m.norm.clahe_tile_px = in_j.at("clahe").at("tile_px").get<int>();
+      }
+      m.norm.check();
+    } catch (const std::exception& e) {
+      throw std::runtime_error("model: '" + meta_path + "' field 'input': " + e.what());
     }
   }
   if (m.meta.contains("threshold")) m.threshold = m.meta.at("threshold").get<float>();

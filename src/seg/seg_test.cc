@@ -159,6 +159,44 @@ TEST(SegInfer, DownscaleKeepsSize) {
   EXPECT_THROW(o.check(), std::invalid_argument);
 }
 
+TEST(SegInfer, TestTimeAugmentationAveragesInvertedViews) {
+  torch::manual_seed(11);
+  DeepLabV3Plus net(tinyConfig());
+  net->eval();
+  const Normalization norm;
+  // Sides that are multiples of 16 (no padding) and unequal (a wrong inverse transpose shows).
+  const cv::Mat img = syntheticSample(160, 96, 4).image;
+  PredictOptions one, two, all;
+  two.tta = 2;
+  all.tta = 8;
+  const cv::Mat p = predictProbability(net, norm, img, one);
+  cv::Mat mirrored, back, d;
+  cv::flip(img, mirrored, 1);
+  cv::flip(predictProbability(net, norm, mirrored, one), back, 1);
+  cv::absdiff(predictProbability(net, norm, img, two), (p + back) / 2, d);
+  double mx = 0;
+  cv::minMaxLoc(d, nullptr, &mx);
+  EXPECT_LT(mx, 1e-5);
+  // Averaged over the whole dihedral group the map is equivariant: predicting the transposed
+  // image gives the transposed map, which a single view does not.
+  cv::Mat transposed, t_map;
+  cv::transpose(img, transposed);
+  const cv::Mat q = predictProbability(net, norm, img, all);
+  ASSERT_EQ(q.size(), img.size());
+  cv::transpose(predictProbability(net, norm, transposed, all), t_map);
+  cv::absdiff(q, t_map, d);
+  cv::minMaxLoc(d, nullptr, &mx);
+  EXPECT_LT(mx, 1e-5);
+  cv::Mat t_single;
+  cv::transpose(predictProbability(net, norm, transposed, one), t_single);
+  cv::absdiff(p, t_single, d);
+  cv::minMaxLoc(d, nullptr, &mx);
+  EXPECT_GT(mx, 1e-4);
+  PredictOptions bad;
+  bad.tta = 3;
+  EXPECT_THROW(bad.check(), std::invalid_argument);
+}
+
 TEST(SegMetrics, HandMadeMasks) {
   cv::Mat t = cv::Mat::zeros(4, 4, CV_8U), p = cv::Mat::zeros(4, 4, CV_8U);
   t(cv::Rect(0, 0, 2, 2)).setTo(255);  // 4 crack pixels
@@ -204,6 +242,14 @@ TEST(SegData, PairingAndSubset) {
   EXPECT_EQ(k1[0].image, k2[0].image);
   EXPECT_EQ(k1[1].image, k2[1].image);
   EXPECT_EQ(selectSubset(s, 10, 1).size(), 3u);
+  // The hold-out depends only on its seed and partitions the set.
+  const auto h1 = holdOut(s, 0.34, 5), h2 = holdOut(s, 0.34, 5);
+  ASSERT_EQ(h1.val.size(), 1u);
+  ASSERT_EQ(h1.train.size(), 2u);
+  EXPECT_EQ(h1.val[0].image, h2.val[0].image);
+  for (const auto& t : h1.train) EXPECT_NE(t.image, h1.val[0].image);
+  EXPECT_TRUE(holdOut(s, 0, 5).val.empty());
+  EXPECT_THROW(holdOut(s, 1.0, 5), std::invalid_argument);
   fs::remove_all(d);
 }
 
@@ -384,6 +430,67 @@ TEST(SegModelIo, SaveLoadAndMismatchNamesKey) {
   }
   EXPECT_THROW(loadModel((d / "none.pt").string()), std::runtime_error);
   fs::remove_all(d);
+}
+
+TEST(SegModelIo, InputClaheRoundTripAndBadValueNamesField) {
+  const fs::path d = tempDir("io_clahe");
+  DeepLabV3Plus a(tinyConfig());
+  Normalization n;
+  n.clahe_clip = 1.5f;
+  n.clahe_tile_px = 48;
+  const std::string path = (d / "m.pt").string();
+  saveModel(a, n, 0.5f, path);
+  auto m = loadModel(path);
+  EXPECT_FLOAT_EQ(m.norm.clahe_clip, 1.5f);
+  EXPECT_EQ(m.norm.clahe_tile_px, 48);
+  // A model without the key (every model before session 8) has CLAHE off.
+  saveModel(a, Normalization{}, 0.5f, path);
+  EXPECT_EQ(loadModel(path).norm.clahe_clip, 0.0f);
+  nlohmann::json j;
+  std::ifstream(metaPathFor(path)) >> j;
+  j["input"]["clahe"] = {{"clip", -2.0}, {"tile_px", 64}};
+  std::ofstream(metaPathFor(path)) << j.dump();
+  try {
+    loadModel(path);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("'input'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("clahe_clip"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("m.json"), std::string::npos) << e.what();
+  }
+  j["input"]["clahe"] = {{"clip", "high"}, {"tile_px", 64}};
+  std::ofstream(metaPathFor(path)) << j.dump();
+  EXPECT_THROW(loadModel(path), std::runtime_error);
+  fs::remove_all(d);
+}
+
+TEST(SegData, EqualizeContrastRaisesAFaintLine) {
+  // A faint line (about 5 grey levels) on a flat bright background: CLAHE must widen the gap, and it
+  // leaves the image untouched when off.
+  cv::Mat img(128, 192, CV_8UC3, cv::Scalar::all(200));
+  cv::RNG rng(2);
+  cv::Mat noise(img.size(), CV_8UC3);
+  rng.fill(noise, cv::RNG::UNIFORM, cv::Scalar::all(0), cv::Scalar::all(3));
+  img += noise;
+  cv::line(img, {10, 64}, {180, 70}, cv::Scalar::all(196), 2);
+  cv::Mat line_mask = cv::Mat::zeros(img.size(), CV_8U);
+  cv::line(line_mask, {10, 64}, {180, 70}, 255, 2);
+  Normalization off;
+  EXPECT_EQ(equalizeContrast(img, off).data, img.data);
+  Normalization on;
+  on.clahe_clip = 2.0f;
+  on.clahe_tile_px = 64;
+  const cv::Mat eq = equalizeContrast(img, on);
+  ASSERT_EQ(eq.size(), img.size());
+  ASSERT_EQ(eq.type(), CV_8UC3);
+  auto gap = [&](const cv::Mat& m) {
+    cv::Mat g;
+    cv::cvtColor(m, g, cv::COLOR_BGR2GRAY);
+    return cv::mean(g, ~line_mask)[0] - cv::mean(g, line_mask)[0];
+  };
+  EXPECT_GT(gap(eq), 1.4 * gap(img));  // about 1.6x at clip 2
+  on.clahe_tile_px = 4;
+  EXPECT_THROW(on.check(), std::invalid_argument);
 }
 
 TEST(SegTrain, LossOverfitsOneImage) {

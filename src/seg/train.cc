@@ -38,8 +38,11 @@ void TrainOptions::check() const {
     throw std::invalid_argument("TrainOptions.optimizer must be adamw or sgd");
   if (val_fraction < 0 || val_fraction >= 1)
     throw std::invalid_argument("TrainOptions.val_fraction must be in [0, 1)");
+  if (val_seed < -1) throw std::invalid_argument("TrainOptions.val_seed must be >= 0, or -1 for seed + 7");
   if (out_dir.empty()) throw std::invalid_argument("TrainOptions.out_dir is empty");
   if (threads < 1) throw std::invalid_argument("TrainOptions.threads must be >= 1");
+  if (clahe_clip < 0 && clahe_clip != -1)
+    throw std::invalid_argument("TrainOptions.clahe_clip must be >= 0, or -1 to keep the model's");
   model.check();
   aug.check();
   val_predict.check();
@@ -122,7 +125,7 @@ Batch makeBatch(const std::vector<Sample>& data, const std::vector<std::size_t>&
 
 nlohmann::json optionsJson(const TrainOptions& o, const SegModelConfig& cfg) {
   return {{"data", o.data},       {"val", o.val},         {"val_fraction", o.val_fraction},
-          {"subset", o.subset},   {"subset_seed", o.subset_seed},
+          {"val_seed", o.val_seed},                       {"subset", o.subset},   {"subset_seed", o.subset_seed},
           {"epochs", o.epochs},   {"batch", o.batch},     {"crop", o.aug.crop},
           {"samples_per_epoch", o.samples_per_epoch},     {"optimizer", o.optimizer},
           {"lr", o.lr},           {"weight_decay", o.weight_decay},
@@ -150,15 +153,10 @@ TrainResult train(const TrainOptions& opt, const TrainCallback& cb) {
   if (!opt.val.empty()) {
     val_paths = listSamples(opt.val);
   } else if (opt.val_fraction > 0) {
-    const auto nval = static_cast<std::size_t>(std::lround(opt.val_fraction * train_paths.size()));
-    val_paths = selectSubset(train_paths, nval, opt.seed + 7);
-    std::vector<SamplePath> rest;
-    for (const auto& p : train_paths) {
-      bool in_val = false;
-      for (const auto& v : val_paths) in_val |= v.image == p.image;
-      if (!in_val) rest.push_back(p);
-    }
-    train_paths = rest;
+    const std::uint64_t split_seed = opt.val_seed >= 0 ? static_cast<std::uint64_t>(opt.val_seed) : opt.seed + 7;
+    auto split = holdOut(train_paths, opt.val_fraction, split_seed);
+    train_paths = std::move(split.train);
+    val_paths = std::move(split.val);
   }
   const auto train_data = loadSamples(train_paths);
   const auto val_data = loadSamples(val_paths);
@@ -173,6 +171,9 @@ TrainResult train(const TrainOptions& opt, const TrainCallback& cb) {
   } else {
     net = DeepLabV3Plus(opt.model);
   }
+  if (opt.clahe_clip >= 0) norm.clahe_clip = opt.clahe_clip;
+  if (opt.clahe_tile_px > 0) norm.clahe_tile_px = opt.clahe_tile_px;
+  norm.check();
   const SegModelConfig cfg = net->config();
   net->train();
 

@@ -19,11 +19,18 @@ struct TrainOptions {
   std::vector<std::string> data;     ///< training roots (images/ + masks/)
   std::vector<std::string> val;      ///< validation roots (optional)
   double val_fraction = 0;           ///< else hold out this fraction of `data` (fixed seed)
+  /// Seed of that hold-out; -1 = `seed` + 7. A fine-tune passes its parent's split seed so that it
+  /// does not validate on images the parent trained on.
+  std::int64_t val_seed = -1;
   std::size_t subset = 0;            ///< K-shot: use K training images (0 = all), fixed `subset_seed`
   std::uint64_t subset_seed = 10;
   SegModelConfig model;
   AugmentOptions aug;
   Normalization norm;
+  /// Override of the input CLAHE (Normalization::clahe_clip) of the trained model; -1 = keep the
+  /// --init model's (or `norm`'s). 0 turns it off.
+  float clahe_clip = -1;
+  int clahe_tile_px = 0;  ///< [px] override of Normalization::clahe_tile_px; 0 = keep
   int epochs = 30;
   int batch = 8;
   int samples_per_epoch = 0;         ///< crops per epoch (0 = one per training image)
