@@ -567,6 +567,8 @@ class Runner {
       cv::Mat img = readImageOrThrow(img_path, cv::IMREAD_COLOR);
       po.downscale = so.downscale > 0 ? so.downscale : std::max(1.0, static_cast<double>(img.cols) / so.auto_width_px);
       used_downscale = po.downscale;
+      // The filter's sizes are in pixels of the network's input; the mask here is full resolution.
+      po.shape_filter_options = seg::scaledShapeFilterOptions(seg::ShapeFilterOptions{}, po.downscale);
       cv::Mat prob = seg::predictProbability(m.net, m.norm, img, po);
       const cv::Mat mask = seg::binaryMask(prob, thr, po);
       // Filtered-out pixels lose their probability too, so refinement and fusion agree.

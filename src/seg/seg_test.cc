@@ -464,6 +464,23 @@ TEST(SegModelIo, InputClaheRoundTripAndBadValueNamesField) {
   fs::remove_all(d);
 }
 
+TEST(SegModelIo, ShippedDefaultModelLoadsAndPredicts) {
+  // The model that predict and the pipeline load by default (models/crackseg-default.{pt,json}).
+  const std::string path = std::string(CRACKSCAN_TEST_SOURCE_DIR) + "/models/crackseg-default.pt";
+  auto m = loadModel(path);
+  EXPECT_EQ(m.net->config().backbone, "resnet18");
+  EXPECT_GT(m.threshold, 0.0f);
+  EXPECT_LT(m.threshold, 1.0f);
+  EXPECT_GT(m.norm.clahe_clip, 0.0f);  // session 8: the shipped model equalises its input
+  EXPECT_FALSE(m.meta.at("training").at("command").get<std::string>().empty());
+  const cv::Mat p = predictProbability(m.net, m.norm, syntheticSample(97, 75, 3).image);
+  ASSERT_EQ(p.size(), cv::Size(97, 75));
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(p, &lo, &hi);
+  EXPECT_GE(lo, 0.0);
+  EXPECT_LE(hi, 1.0);
+}
+
 TEST(SegData, EqualizeContrastRaisesAFaintLine) {
   // A faint line (about 5 grey levels) on a flat bright background: CLAHE must widen the gap, and it
   // leaves the image untouched when off.

@@ -45,6 +45,16 @@ Line fitLine(const std::vector<cv::Point>& pts) {
 
 }  // namespace
 
+ShapeFilterOptions scaledShapeFilterOptions(ShapeFilterOptions opt, double factor) {
+  if (!(factor > 0) || !std::isfinite(factor))
+    throw std::invalid_argument("scaledShapeFilterOptions: factor must be > 0, got " + std::to_string(factor));
+  opt.min_length_px *= factor;
+  opt.max_deviation_px *= factor;
+  opt.min_piece_px *= factor;
+  opt.max_half_width_px *= factor;
+  return opt;
+}
+
 ShapeFilterResult filterCrackShapes(const cv::Mat& mask, const ShapeFilterOptions& opt) {
   opt.check();
   if (mask.empty() || mask.type() != CV_8UC1)

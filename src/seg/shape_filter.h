@@ -33,6 +33,10 @@ struct ShapeFilterResult {
   int blobs = 0;    ///< compact components removed
 };
 
+/// `opt` with its pixel sizes (lengths, deviation, piece, half-width) multiplied by `factor` (> 0),
+/// for a mask at `factor` x the resolution the options were chosen for.
+ShapeFilterOptions scaledShapeFilterOptions(ShapeFilterOptions opt, double factor);
+
 /// Removes straight lines and compact blobs from a binary mask (non-zero = crack, CV_8U). Throws
 /// std::invalid_argument on an empty or non-8-bit mask.
 ShapeFilterResult filterCrackShapes(const cv::Mat& mask, const ShapeFilterOptions& opt = {});

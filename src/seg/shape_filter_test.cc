@@ -75,6 +75,19 @@ TEST(ShapeFilter, StraightJointRemovedWholeWideStraightCrackKept) {
   EXPECT_EQ(cv::countNonZero(r.mask), cv::countNonZero(m));
 }
 
+TEST(ShapeFilter, ScaledOptionsFollowTheMaskResolution) {
+  // The 4 px joint of the test above on a mask at 2.5x resolution (10 px): too wide for the
+  // defaults, removed with the options scaled to that resolution.
+  cv::Mat m = cv::Mat::zeros(750, 750, CV_8U);
+  cv::line(m, {0, 375}, {749, 365}, cv::Scalar(255), 10);
+  EXPECT_EQ(cv::countNonZero(filterCrackShapes(m).mask), cv::countNonZero(m));
+  const ShapeFilterOptions s = scaledShapeFilterOptions(ShapeFilterOptions{}, 2.5);
+  EXPECT_DOUBLE_EQ(s.max_half_width_px, 10.0);
+  EXPECT_DOUBLE_EQ(s.min_elongation, ShapeFilterOptions{}.min_elongation);  // a ratio: unscaled
+  EXPECT_EQ(cv::countNonZero(filterCrackShapes(m, s).mask), 0);
+  EXPECT_THROW(scaledShapeFilterOptions(ShapeFilterOptions{}, 0), std::invalid_argument);
+}
+
 TEST(ShapeFilter, DegenerateInputs) {
   EXPECT_THROW(filterCrackShapes(cv::Mat()), std::invalid_argument);
   EXPECT_THROW(filterCrackShapes(cv::Mat::zeros(10, 10, CV_32F)), std::invalid_argument);
