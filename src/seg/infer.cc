@@ -120,18 +120,23 @@ cv::Mat tiledProbability(DeepLabV3Plus& net, const Normalization& norm, const cv
 }
 
 // View k of the dihedral group: bits 0/1 mirror columns/rows, bit 2 transposes (applied first).
+// Always into new buffers: OpenCV transposes a square matrix in place when dst shares src's data.
+int flipCode(int k) { return (k & 3) == 1 ? 1 : (k & 3) == 2 ? 0 : -1; }
+
 cv::Mat dihedral(const cv::Mat& m, int k) {
-  cv::Mat t = m;
+  cv::Mat t;
   if (k & 4) cv::transpose(m, t);
+  else t = m;
   if ((k & 3) == 0) return t;
   cv::Mat out;
-  cv::flip(t, out, (k & 3) == 1 ? 1 : (k & 3) == 2 ? 0 : -1);
+  cv::flip(t, out, flipCode(k));
   return out;
 }
 
 cv::Mat dihedralInverse(const cv::Mat& m, int k) {
-  cv::Mat t = m;
-  if (k & 3) cv::flip(m, t, (k & 3) == 1 ? 1 : (k & 3) == 2 ? 0 : -1);
+  cv::Mat t;
+  if (k & 3) cv::flip(m, t, flipCode(k));
+  else t = m;
   if (!(k & 4)) return t;
   cv::Mat out;
   cv::transpose(t, out);

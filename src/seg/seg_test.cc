@@ -192,6 +192,18 @@ TEST(SegInfer, TestTimeAugmentationAveragesInvertedViews) {
   cv::absdiff(p, t_single, d);
   cv::minMaxLoc(d, nullptr, &mx);
   EXPECT_GT(mx, 1e-4);
+  // The same on a square input (OpenCV would transpose it in place if a view shared its buffer),
+  // which must also be left as it was.
+  const cv::Mat square = syntheticSample(96, 96, 6).image, before = square.clone();
+  cv::Mat sq_t;
+  cv::transpose(square, sq_t);
+  const cv::Mat qs = predictProbability(net, norm, square, all);
+  cv::transpose(predictProbability(net, norm, sq_t, all), t_map);
+  cv::absdiff(qs, t_map, d);
+  cv::minMaxLoc(d, nullptr, &mx);
+  EXPECT_LT(mx, 1e-5);
+  cv::absdiff(square, before, d);
+  EXPECT_EQ(cv::countNonZero(d.reshape(1)), 0);
   PredictOptions bad;
   bad.tta = 3;
   EXPECT_THROW(bad.check(), std::invalid_argument);
