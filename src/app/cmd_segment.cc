@@ -58,6 +58,24 @@ std::vector<fs::path> listImages(const std::string& in) {
 }
 
 // Refinement settings shared by `segment eval` and `segment refine` (src/refine).
+// `--clahe` / `--clahe-tile` on predict and eval: a one-run override of the model's input CLAHE.
+struct ClaheArgs {
+  float clip = -1;  // -1 = the model's, 0 = off
+  int tile_px = 0;  // 0 = the model's
+  void add(CLI::App* c) {
+    c->add_option("--clahe", clip, "input CLAHE clip limit: -1 = the model's, 0 = off (docs/segmentation.md)")
+        ->capture_default_str();
+    c->add_option("--clahe-tile", tile_px,
+                  "[px at the network's resolution] input CLAHE tile side (0 = the model's)")
+        ->capture_default_str();
+  }
+  void apply(seg::Normalization& norm) const {
+    if (clip >= 0) norm.clahe_clip = clip;
+    if (tile_px > 0) norm.clahe_tile_px = tile_px;
+    norm.check();
+  }
+};
+
 struct RefinerArgs {
   std::string refiner = "none";  // none | classic | sam
   std::string sam_checkpoint, sam_model = "vit_b";
@@ -274,8 +292,7 @@ void addSegmentCommand(CLI::App& app) {
   static bool p_16 = false;
   static float p_threshold = -1;
   static int p_threads = 2;
-  static float p_clahe = -1;
-  static int p_clahe_tile = 0;
+  static ClaheArgs p_clahe;
   pr->add_option("--model", p_model, "model .pt (default: models/crackseg-default.pt)");
   pr->add_option("--in", p_in, "image or folder")->required();
   pr->add_option("--out", p_out, "output folder")->required();
@@ -284,8 +301,7 @@ void addSegmentCommand(CLI::App& app) {
   pr->add_option("--overlap", p_opt.overlap, "tile overlap [px]")->capture_default_str();
   pr->add_option("--tile-batch", p_opt.tile_batch, "tiles per forward pass")->capture_default_str();
   pr->add_option("--threshold", p_threshold, "mask threshold (default: the model's)");
-  pr->add_option("--clahe", p_clahe, "input CLAHE clip limit: -1 = the model's, 0 = off (docs/segmentation.md)")->capture_default_str();
-  pr->add_option("--clahe-tile", p_clahe_tile, "[px at the network's resolution] input CLAHE tile side (0 = the model's)")->capture_default_str();
+  p_clahe.add(pr);
   pr->add_option("--tta", p_opt.tta, "test-time augmentation: average 1, 2 (mirror), 4 (flips) or 8 (flips, transposes) views")->check(CLI::IsMember({1, 2, 4, 8}))->capture_default_str();
   pr->add_flag("--shape-filter", p_opt.shape_filter, "remove non-crack shapes from the mask: long straight lines (joints, saw cuts), compact blobs (pores)");
   pr->add_option("--threads", p_threads, "torch threads")->capture_default_str();
@@ -294,9 +310,7 @@ void addSegmentCommand(CLI::App& app) {
     torch::set_num_threads(p_threads);
     const std::string path = p_model.empty() ? defaultModelPath() : p_model;
     auto m = seg::loadModel(path);
-    if (p_clahe >= 0) m.norm.clahe_clip = p_clahe;
-    if (p_clahe_tile > 0) m.norm.clahe_tile_px = p_clahe_tile;
-    m.norm.check();
+    p_clahe.apply(m.norm);
     const float thr = p_threshold >= 0 ? p_threshold : m.threshold;
     ensureDirectory(p_out);
     const auto files = listImages(p_in);
@@ -331,8 +345,7 @@ void addSegmentCommand(CLI::App& app) {
   static bool e_json = false;
   static float e_threshold = -1;
   static int e_threads = 2;
-  static float e_clahe = -1;
-  static int e_clahe_tile = 0;
+  static ClaheArgs e_clahe;
   ev->add_option("--model", e_model, "model .pt (default: models/crackseg-default.pt)");
   ev->add_option("--data", e_data, "labelled roots (images/ + masks/), repeatable; one row each + total")
       ->required();
@@ -340,8 +353,7 @@ void addSegmentCommand(CLI::App& app) {
   ev->add_option("--tile", e_opt.tile, "tile side [px]")->capture_default_str();
   ev->add_option("--overlap", e_opt.overlap, "tile overlap [px]")->capture_default_str();
   ev->add_option("--threshold", e_threshold, "mask threshold (default: the model's)");
-  ev->add_option("--clahe", e_clahe, "input CLAHE clip limit: -1 = the model's, 0 = off (docs/segmentation.md)")->capture_default_str();
-  ev->add_option("--clahe-tile", e_clahe_tile, "[px at the network's resolution] input CLAHE tile side (0 = the model's)")->capture_default_str();
+  e_clahe.add(ev);
   ev->add_option("--tta", e_opt.tta, "test-time augmentation: average 1, 2 (mirror), 4 (flips) or 8 (flips, transposes) views")->check(CLI::IsMember({1, 2, 4, 8}))->capture_default_str();
   ev->add_flag("--shape-filter", e_opt.shape_filter, "remove non-crack shapes from the masks: long straight lines (joints, saw cuts), compact blobs (pores)");
   ev->add_option("--threads", e_threads, "torch threads")->capture_default_str();
@@ -358,9 +370,7 @@ void addSegmentCommand(CLI::App& app) {
     torch::set_num_threads(e_threads);
     const std::string path = e_model.empty() ? defaultModelPath() : e_model;
     auto m = seg::loadModel(path);
-    if (e_clahe >= 0) m.norm.clahe_clip = e_clahe;
-    if (e_clahe_tile > 0) m.norm.clahe_tile_px = e_clahe_tile;
-    m.norm.check();
+    e_clahe.apply(m.norm);
     const float thr = e_threshold >= 0 ? e_threshold : m.threshold;
     nlohmann::json j;
     j["model"] = path;
