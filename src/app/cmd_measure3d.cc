@@ -97,7 +97,7 @@ void runMeasure(MeasureArgs& a) {
       std::cout << fmt::format(
           "reference stations {} ({} in view), measured {} ({:.1f} % of all, {:.1f} % of those in view); mean abs error {:.4f} mm (mask {:.4f}, profile {:.4f}), "
           "mean rel error {:.1f} %, max error {:.3f} mm; station position error mean {:.2f} mm, median {:.2f} mm\n",
-          r.reference_stations, r.reference_in_view, r.measured, 100 * r.share_measured, 100 * r.share_measured_in_view,
+          r.reference_stations, r.reference_in_view, r.measured, 100 * r.share_measured_all, 100 * r.share_measured,
           r.mean_abs_error_mm, r.mean_abs_error_mask_mm,
           r.mean_abs_error_profile_mm, 100 * r.mean_rel_error, r.max_error_mm, r.mean_position_error_mm,
           r.median_position_error_mm);

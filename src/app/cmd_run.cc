@@ -75,10 +75,13 @@ void printTables(const std::string& out_dir, const std::string& gt_dir) {
   const auto& s = ev.at("summary");
   std::printf("%-8s %8d %14s %14s %10.3f %8.1f   (ME; paper: 0.09 mm, 14.4 %%)\n", "ME", s.at("measured").get<int>(), "-",
               "-", s.at("mean_abs_error_mm").get<double>(), 100 * s.at("mean_rel_error").get<double>());
-  std::printf("measured %d of %d reference stations (%.1f %%); station position error mean %.2f mm; %d of %d "
-              "measured stations off every true crack\n",
-              s.at("measured").get<int>(), s.at("reference_stations").get<int>(),
-              100 * s.at("share_measured").get<double>(), s.at("mean_position_error_mm").get<double>(),
+  std::printf("measured %d of %d reference stations in view (%.1f %%; %d in all: %.1f %%); station position error "
+              "mean %.2f mm; %d of %d measured stations off every true crack\n",
+              s.value("measured_in_view", s.at("measured").get<int>()),
+              s.value("reference_in_view", s.at("reference_stations").get<int>()),
+              100 * s.at("share_measured").get<double>(), s.at("reference_stations").get<int>(),
+              100 * s.value("share_measured_all", s.at("share_measured").get<double>()),
+              s.at("mean_position_error_mm").get<double>(),
               s.at("stations_off_crack").get<int>(), s.at("stations_measured_total").get<int>());
 }
 

@@ -1,15 +1,19 @@
 // `crackscan simulate`: parse options, run sim::simulate, print the summary.
+// `crackscan scene random`: write a random inspection scene (sim/random_scene.h) as YAML.
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 
 #include "app/commands.h"
 #include "core/atomic_file.h"
 #include "core/progress.h"
+#include "sim/random_scene.h"
 #include "sim/scene_spec.h"
+#include "sim/scene_writer.h"
 #include "sim/simulator.h"
 
 namespace crackscan::app {
@@ -69,6 +73,8 @@ void printSummary(const sim::SimulationSummary& s, bool json, const std::string&
 struct SimArgs {
   std::string scene_file, preset, out;
   std::uint64_t seed = 1;
+  std::optional<std::uint64_t> random_seed;
+  bool full = false;
   std::string format = "bag";
   double duration = 0, image_scale = 0, camera_rate = 0;
   bool json = false, compressed = false, no_masks = false, no_images = false, coverage_masks = false;
@@ -101,8 +107,13 @@ void addSimulateCommand(CLI::App& app) {
   static SimArgs a;
   auto* scene = cmd->add_option("--scene", a.scene_file, "scene YAML (docs/scene-format.md)")->check(CLI::ExistingFile);
   auto* preset = cmd->add_option("--preset", a.preset, "preset name under configs/scenes (walkway-slab, block, demo)");
+  auto* random = cmd->add_option("--random", a.random_seed,
+                                 "simulate random scene SEED (0-999 training/tuning, 1000+ evaluation only)");
   scene->excludes(preset);
-  cmd->add_option("--out", a.out, "output directory")->required();
+  random->excludes(scene);
+  random->excludes(preset);
+  cmd->add_flag("--full", a.full, "with --random: full recording (5 Hz, full resolution, longer path), not reduced");
+  cmd->add_option("--out", a.out, "output directory (default with --random: random-SEED)");
   cmd->add_option("--seed", a.seed, "sensor-noise seed")->capture_default_str();
   cmd->add_option("--format", a.format, "recording format")->check(CLI::IsMember({"bag", "folder"}))->capture_default_str();
   cmd->add_option("--duration", a.duration, "simulate only the first S seconds [s]")->check(CLI::NonNegativeNumber);
@@ -117,9 +128,57 @@ void addSimulateCommand(CLI::App& app) {
                 "also write masks_coverage/: per pixel the fraction of supersamples on a crack (0..255)");
   cmd->add_flag("--json", a.json, "print the summary as JSON");
   cmd->callback([] {
-    if (a.scene_file.empty() && a.preset.empty()) throw CLI::ValidationError("simulate", "give --scene FILE or --preset NAME");
+    if (a.full && !a.random_seed) throw CLI::ValidationError("--full", "only applies to --random SEED");
+    if (a.random_seed) {
+      sim::RandomSceneOptions ro;
+      ro.reduced = !a.full;
+      const sim::SceneSpec spec = sim::randomScene(*a.random_seed, ro);
+      if (a.out.empty()) a.out = "random-" + std::to_string(*a.random_seed);
+      const auto summary = run(spec, a);
+      // A generated scene has no file to copy: write the one that reproduces it.
+      sim::saveSceneSpec(spec, (std::filesystem::path(a.out) / "scene.yaml").string());
+      printSummary(summary, a.json, a.out);
+      return;
+    }
+    if (a.scene_file.empty() && a.preset.empty())
+      throw CLI::ValidationError("simulate", "give --scene FILE, --preset NAME or --random SEED");
+    if (a.out.empty()) throw CLI::ValidationError("--out", "required (output directory)");
     const sim::SceneSpec spec = a.scene_file.empty() ? sim::presetScene(a.preset) : sim::loadSceneSpec(a.scene_file);
     printSummary(run(spec, a), a.json, a.out);
+  });
+
+  // `crackscan scene random`: the scene file alone (to inspect, edit or commit).
+  auto* scene_cmd = app.add_subcommand("scene", "Scene files: write a random inspection scene");
+  scene_cmd->require_subcommand(1);
+  auto* rnd = scene_cmd->add_subcommand("random", "Write random inspection scene SEED as YAML (docs/scene-format.md)");
+  struct RandomArgs {
+    std::uint64_t seed = 0;
+    std::string member, out;
+    bool full = false;
+  };
+  static RandomArgs r;
+  rnd->add_option("--seed", r.seed, "scene seed (0-999 training/tuning, 1000+ evaluation only)")->required();
+  std::string members;
+  for (auto t : sim::allMemberTypes()) members += (members.empty() ? "" : ", ") + sim::toString(t);
+  rnd->add_option("--member", r.member, "member type (" + members + "); default: drawn from the seed (seed % 6)");
+  rnd->add_flag("--full", r.full, "full recording settings (5 Hz, full resolution, longer path), not reduced");
+  rnd->add_option("--out", r.out, "scene YAML to write")->required();
+  rnd->callback([] {
+    sim::RandomSceneOptions ro;
+    ro.reduced = !r.full;
+    if (!r.member.empty()) {
+      try {
+        ro.member = sim::parseMemberType(r.member);
+      } catch (const std::invalid_argument& e) {
+        throw CLI::ValidationError("--member", e.what());
+      }
+    }
+    const sim::SceneSpec spec = sim::randomScene(r.seed, ro);
+    sim::saveSceneSpec(spec, r.out);
+    std::cout << "wrote " << r.out << " (" << spec.name << ": " << spec.primitives.size() << " primitives, "
+              << spec.cracks.size() << " cracks, " << spec.distractors.size() << " look-alikes, "
+              << spec.trajectory.duration_s << " s"
+              << (sim::isEvaluationSeed(r.seed) ? "; evaluation seed: do not tune on it" : "") << ")\n";
   });
 }
 

@@ -30,6 +30,7 @@ void addWidthProfilesCommand(CLI::App& app);  // cmd_measure.cc (measure)
 void addMeasureCommand(CLI::App& app);     // cmd_measure3d.cc (measure): 3D stations, inventory, table 6
 void addFuseCommand(CLI::App& app);        // cmd_fuse.cc (fusion): fuse, eval semantic
 void addCleanCommand(CLI::App& app);       // cmd_clean.cc (cloud)
+void addBenchCommand(CLI::App& app);       // cmd_bench.cc (bench_scenes): bench scenes
 /// Adds `intrinsics` and `lidar-camera` under the existing `calib` command (cmd_calib_refine.cc).
 void addCalibRefineCommands(CLI::App& calib);
 

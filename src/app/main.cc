@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
   crackscan::app::addMeasureCommand(app);
   crackscan::app::addFuseCommand(app);
   crackscan::app::addCleanCommand(app);
+  crackscan::app::addBenchCommand(app);
 
   for (int i = 0; i < argc; ++i) {
     std::string a = argv[i];

@@ -193,10 +193,92 @@ GroundTruth readGroundTruth(const std::string& dir) {
 
 void EvaluationOptions::check() const {
   if (!(match_radius_mm > 0)) throw std::invalid_argument("EvaluationOptions.match_radius_mm must be positive");
+  for (std::size_t i = 0; i < width_class_edges_mm.size(); ++i)
+    if (!(width_class_edges_mm[i] > 0) || (i && !(width_class_edges_mm[i] > width_class_edges_mm[i - 1])))
+      throw std::invalid_argument("EvaluationOptions.width_class_edges_mm must be positive and increasing");
+}
+
+void InViewOptions::check() const {
+  if (!(max_incidence_deg > 0 && max_incidence_deg <= 90))
+    throw std::invalid_argument("InViewOptions.max_incidence_deg must be in (0, 90]");
+  if (!(max_footprint_mm_per_px > 0)) throw std::invalid_argument("InViewOptions.max_footprint_mm_per_px must be positive");
+  if (!(min_depth_m > 0)) throw std::invalid_argument("InViewOptions.min_depth_m must be positive");
+  if (!(border_px >= 0)) throw std::invalid_argument("InViewOptions.border_px must be >= 0");
+  if (!(occlusion_tolerance_mm >= 0)) throw std::invalid_argument("InViewOptions.occlusion_tolerance_mm must be >= 0");
+}
+
+InViewResult stationsInView(const std::vector<GtStation>& stations, const std::vector<Pose>& T_world_camera,
+                            const CameraModel& camera, const InViewOptions& o, const RaycastFn& raycast) {
+  o.check();
+  if (camera.width <= 0 || camera.height <= 0)
+    throw std::invalid_argument("stationsInView: the camera model has no image size");
+  const std::size_t n = stations.size();
+  InViewResult r;
+  r.in_view.assign(n, false);
+  r.views.assign(n, 0);
+  r.reason.assign(n, T_world_camera.empty() ? "no-views" : "out-of-frame");
+  // Crack direction at each station from its neighbours along the same crack (by arc length):
+  // the footprint that limits a width measurement is the one across the crack.
+  std::map<int, std::vector<std::size_t>> by_crack;
+  for (std::size_t i = 0; i < n; ++i) by_crack[stations[i].crack_id].push_back(i);
+  std::vector<Vec3> tangent(n, Vec3::Zero());
+  for (auto& [id, idx] : by_crack) {
+    std::stable_sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return stations[a].s_mm < stations[b].s_mm; });
+    for (std::size_t k = 0; k < idx.size() && idx.size() > 1; ++k) {
+      const Vec3& a = stations[idx[k == 0 ? 0 : k - 1]].p_world;
+      const Vec3& b = stations[idx[k + 1 < idx.size() ? k + 1 : k]].p_world;
+      if ((b - a).norm() > 1e-9) tangent[idx[k]] = (b - a).normalized();
+    }
+  }
+  const double cos_max = std::cos(o.max_incidence_deg * M_PI / 180.0);
+  const double tol = o.occlusion_tolerance_mm * 1e-3;
+  constexpr double kStep = 1e-3;  // [m] offset whose image gives the footprint
+  std::vector<Pose> T_camera_world(T_world_camera.size());
+  for (std::size_t v = 0; v < T_world_camera.size(); ++v) T_camera_world[v] = T_world_camera[v].inverse();
+  for (std::size_t i = 0; i < n; ++i) {
+    const GtStation& g = stations[i];
+    Vec3 nrm = Vec3::Zero();
+    if (g.n_world.norm() > 0.5) nrm = g.n_world.normalized();
+    // Unit vector on the surface across the crack (any in-plane direction when unknown).
+    Vec3 across = nrm.cross(tangent[i]);
+    if (across.norm() < 1e-6) across = nrm.unitOrthogonal();
+    across.normalize();
+    int best = 0;  // how far the closest view got: 0 frame, 1 facing, 2 footprint, 3 occlusion, 4 seen
+    for (std::size_t v = 0; v < T_world_camera.size(); ++v) {
+      const Vec3 p_cam = T_camera_world[v] * g.p_world;
+      const auto px = camera.project(p_cam, o.min_depth_m);
+      if (!px || !camera.inImage(*px, o.border_px)) continue;
+      best = std::max(best, 1);
+      const Vec3 cam = T_world_camera[v].translation();
+      const double range = (cam - g.p_world).norm();
+      if (!(range > 0)) continue;
+      const Vec3 to_cam = (cam - g.p_world) / range;
+      if (nrm.norm() > 0 && nrm.dot(to_cam) < cos_max) continue;
+      best = std::max(best, 2);
+      const auto px2 = camera.project(T_camera_world[v] * (g.p_world + kStep * across), o.min_depth_m);
+      const double px_per_step = px2 ? (*px2 - *px).norm() : 0.0;
+      if (!(px_per_step > 0) || kStep * 1e3 / px_per_step > o.max_footprint_mm_per_px) continue;
+      best = std::max(best, 3);
+      if (raycast) {
+        const auto hit = raycast(cam, -to_cam, range + tol);
+        if (hit && *hit < range - tol) continue;
+      }
+      best = 4;
+      ++r.views[i];
+    }
+    static const char* kReason[] = {"out-of-frame", "facing-away", "too-coarse", "occluded", "in-view"};
+    if (!T_world_camera.empty()) r.reason[i] = kReason[best];
+    r.in_view[i] = best == 4;
+    r.stations_in_view += r.in_view[i];
+  }
+  return r;
 }
 
 EvaluationResult evaluateInventory(const CrackInventory& inv, const GroundTruth& gt, const EvaluationOptions& o) {
   o.check();
+  if (!o.in_view.empty() && o.in_view.size() != gt.stations.size())
+    throw std::invalid_argument("EvaluationOptions.in_view has " + std::to_string(o.in_view.size()) +
+                                " entries for " + std::to_string(gt.stations.size()) + " reference stations");
   EvaluationResult r;
   r.reference_stations = gt.stations.size();
   r.cracks_reference = gt.cracks.size();
@@ -206,9 +288,12 @@ EvaluationResult evaluateInventory(const CrackInventory& inv, const GroundTruth&
   const double mr = o.match_radius_mm * 1e-3;
   std::vector<double> ae, re, aem, rem, aep, rep, dist;
   std::map<std::string, std::set<int>> matches;
-  for (const auto& g : gt.stations) {
+  for (std::size_t gi = 0; gi < gt.stations.size(); ++gi) {
+    const GtStation& g = gt.stations[gi];
     EvaluationRow row;
-    if (o.camera.width > 0) {
+    if (!o.in_view.empty()) {
+      row.in_view = o.in_view[gi];
+    } else if (o.camera.width > 0) {
       row.in_view = false;
       for (const auto& v : inv.views) {
         const Vec3 cam = v.T_world_camera.translation();
@@ -261,8 +346,31 @@ EvaluationResult evaluateInventory(const CrackInventory& inv, const GroundTruth&
     }
     r.rows.push_back(row);
   }
-  r.share_measured = r.reference_stations ? static_cast<double>(r.measured) / r.reference_stations : 0.0;
-  r.share_measured_in_view = r.reference_in_view ? static_cast<double>(r.measured_in_view) / r.reference_in_view : 0.0;
+  r.share_measured_all = r.reference_stations ? static_cast<double>(r.measured) / r.reference_stations : 0.0;
+  r.share_measured = r.reference_in_view ? static_cast<double>(r.measured_in_view) / r.reference_in_view : 0.0;
+  r.share_measured_in_view = r.share_measured;
+  // Breakdown by the true width of the station.
+  std::vector<double> edges = {0.0};
+  edges.insert(edges.end(), o.width_class_edges_mm.begin(), o.width_class_edges_mm.end());
+  edges.push_back(std::numeric_limits<double>::infinity());
+  for (std::size_t k = 0; k + 1 < edges.size(); ++k) {
+    WidthClassEvaluation c;
+    c.lo_mm = edges[k];
+    c.hi_mm = edges[k + 1];
+    std::vector<double> cae, cre;
+    for (const auto& row : r.rows) {
+      if (row.reference_mm < c.lo_mm || row.reference_mm >= c.hi_mm) continue;
+      ++c.reference;
+      c.in_view += row.in_view;
+      c.measured_in_view += row.in_view && row.measured;
+      if (row.measured) cae.push_back(row.ae_mm), cre.push_back(row.re);
+    }
+    c.share_measured = c.in_view ? static_cast<double>(c.measured_in_view) / c.in_view : 0.0;
+    c.measured = cae.size();
+    c.mean_abs_error_mm = mean(cae);
+    c.mean_rel_error = mean(cre);
+    r.width_classes.push_back(c);
+  }
   r.mean_abs_error_mm = mean(ae);
   r.median_abs_error_mm = median(ae);
   r.max_error_mm = ae.empty() ? 0.0 : *std::max_element(ae.begin(), ae.end());
@@ -306,6 +414,20 @@ EvaluationResult evaluateInventory(const CrackInventory& inv, const GroundTruth&
     if (it != matches.end()) ids.assign(it->second.begin(), it->second.end());
     if (!ids.empty()) ++r.cracks_found;
     r.crack_matches.emplace_back(c.name, ids);
+    CrackEvaluation ce;
+    ce.name = c.name;
+    for (double w : c.width_mm) ce.max_width_mm = std::max(ce.max_width_mm, w);
+    for (std::size_t gi = 0; gi < gt.stations.size(); ++gi) {
+      if (gt.stations[gi].crack != c.name) continue;
+      const EvaluationRow& row = r.rows[gi];
+      ce.max_width_mm = std::max(ce.max_width_mm, row.reference_mm);
+      ++ce.reference;
+      ce.in_view += row.in_view;
+      ce.matched += row.matched;
+      ce.measured += row.measured;
+    }
+    ce.found = ce.matched > 0;
+    r.cracks.push_back(ce);
   }
   return r;
 }
@@ -317,9 +439,10 @@ void writeEvaluationJson(const EvaluationResult& r, const std::string& path) {
   j["summary"] = {{"reference_stations", r.reference_stations},
                   {"matched", r.matched},
                   {"measured", r.measured},
-                  {"share_measured", r.share_measured},
                   {"reference_in_view", r.reference_in_view},
                   {"measured_in_view", r.measured_in_view},
+                  {"share_measured", r.share_measured},
+                  {"share_measured_all", r.share_measured_all},
                   {"share_measured_in_view", r.share_measured_in_view},
                   {"mean_abs_error_mm", r.mean_abs_error_mm},
                   {"median_abs_error_mm", r.median_abs_error_mm},
@@ -343,6 +466,18 @@ void writeEvaluationJson(const EvaluationResult& r, const std::string& path) {
   nlohmann::json oc = nlohmann::json::array();
   for (const auto& [name, n] : r.off_crack_causes) oc.push_back({{"near", name}, {"stations", n}});
   j["off_crack_causes"] = std::move(oc);
+  nlohmann::json cr = nlohmann::json::array();
+  for (const auto& c : r.cracks)
+    cr.push_back({{"name", c.name}, {"max_width_mm", c.max_width_mm}, {"reference", c.reference},
+                  {"in_view", c.in_view}, {"matched", c.matched}, {"measured", c.measured}, {"found", c.found}});
+  j["cracks"] = std::move(cr);
+  nlohmann::json wc = nlohmann::json::array();
+  for (const auto& c : r.width_classes)
+    wc.push_back({{"lo_mm", c.lo_mm}, {"hi_mm", num(c.hi_mm)}, {"reference", c.reference}, {"in_view", c.in_view},
+                  {"measured_in_view", c.measured_in_view}, {"share_measured", c.share_measured},
+                  {"measured", c.measured}, {"mean_abs_error_mm", c.mean_abs_error_mm},
+                  {"mean_rel_error", c.mean_rel_error}});
+  j["width_classes"] = std::move(wc);
   nlohmann::json rows = nlohmann::json::array();
   for (const auto& w : r.rows)
     rows.push_back({{"id", w.gt_id}, {"crack", w.crack}, {"reference_mm", w.reference_mm},

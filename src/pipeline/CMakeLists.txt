@@ -2,7 +2,7 @@
 # stage folders + manifest for --from, report.html. Segmentation needs LibTorch (crackscan_seg).
 crackscan_add_library(crackscan_pipeline
   SOURCES options.cc stages.cc report.cc pipeline.cc
-  DEPS crackscan_core crackscan_io crackscan_lio crackscan_cloud crackscan_fusion crackscan_refine
+  DEPS crackscan_core crackscan_io crackscan_sim crackscan_lio crackscan_cloud crackscan_fusion crackscan_refine
        crackscan_measure opencv_core opencv_imgproc opencv_imgcodecs yaml-cpp spdlog::spdlog fmt::fmt
        nlohmann_json::nlohmann_json)
 if(TARGET crackscan_seg)

@@ -3,6 +3,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -12,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <memory>
 #include <unordered_map>
 
@@ -35,6 +37,8 @@
 #include "measure/measure3d.h"
 #include "refine/classic_segmenter.h"
 #include "refine/refine.h"
+#include "sim/scene.h"
+#include "sim/scene_spec.h"
 #ifdef CRACKSCAN_PIPELINE_WITH_TORCH
 #include <torch/torch.h>
 
@@ -239,7 +243,10 @@ class Runner {
       stages.push_back({{"stage", t.stage}, {"status", t.status}, {"seconds", t.seconds}, {"detail", t.detail}});
       total += t.seconds;
     }
-    writeFileAtomically(path(out_, "timings.json"), json{{"stages", stages}, {"total_seconds", total}}.dump(1) + "\n");
+    // The warnings go with the timings so that a script reading timings.json sees a bad stretch
+    // of odometry (or any other stage's warning) without parsing the log.
+    writeFileAtomically(path(out_, "timings.json"),
+                        json{{"stages", stages}, {"total_seconds", total}, {"warnings", res_.warnings}}.dump(1) + "\n");
   }
 
   void warn(const std::string& w) {
@@ -760,6 +767,46 @@ class Runner {
   // ------------------------------------------------------------ 8 report
   void report(StageRecord& r);
 
+  /// Which reference stations some keyframe images (measure::stationsInView) at the TRUE camera
+  /// poses of the ground truth (gt_camera.tum at the keyframe stamps), with the keyframes' scaled
+  /// intrinsics, the measurement's angle and footprint limits and occlusion by the simulated scene
+  /// (scene.yaml). Empty (every station counts) when the ground truth lacks the poses.
+  std::vector<bool> referenceStationsInView(const measure::GroundTruth& gt, const std::vector<Keyframe>& kfs) {
+    const std::string gt_camera = path(in_.gt_dir, "gt_camera.tum");
+    if (!fs::exists(gt_camera)) {
+      warn("report: " + gt_camera + " missing: every reference station counts as in view");
+      return {};
+    }
+    const Trajectory T_world_camera = io::readTum(gt_camera);
+    std::vector<Pose> poses;
+    for (const auto& k : kfs)
+      if (const auto T = T_world_camera.tryAt(k.stamp)) poses.push_back(*T);
+    if (poses.size() < kfs.size())
+      warn(fmt::format("report: {} of {} keyframes lie outside {}", kfs.size() - poses.size(), kfs.size(), gt_camera));
+    measure::InViewOptions vo;
+    vo.max_incidence_deg = o_.measurement.stations.max_view_angle_deg;
+    vo.max_footprint_mm_per_px = o_.measurement.stations.max_footprint_mm_per_px;
+    measure::RaycastFn raycast;
+    try {
+      const std::shared_ptr<const sim::Scene> scene = loadGroundTruthScene(in_.gt_dir);
+      raycast = [scene](const Vec3& o, const Vec3& d, double max_t) -> std::optional<double> {
+        const auto hit = scene->raycast({o, d}, 1e-6, max_t);
+        return hit ? std::optional<double>(hit->t) : std::nullopt;
+      };
+    } catch (const std::exception& e) {
+      warn(std::string("report: in-view reference stations are not tested for occlusion: ") + e.what());
+    }
+    const Calibration calib = loadCalibration(path(out_, StageFiles::kCalibration));
+    const measure::InViewResult r = measure::stationsInView(gt.stations, poses, calib.camera, vo, raycast);
+    std::map<std::string, std::size_t> why;
+    for (const auto& w : r.reason) ++why[w];
+    std::string text;
+    for (const auto& [w, n] : why) text += fmt::format("{}{} {}", text.empty() ? "" : ", ", w, n);
+    spdlog::info("report: {} of {} reference stations in view of {} keyframes ({})", r.stations_in_view,
+                 gt.stations.size(), poses.size(), text);
+    return r.in_view;
+  }
+
   RunInputs in_;
   PipelineOptions o_;
   std::string out_;
@@ -884,7 +931,9 @@ void Runner::report(StageRecord& r) {
     }
     measure::EvaluationOptions eo;
     eo.match_radius_mm = o_.report.gt_match_radius_mm;
-    ev = measure::evaluateInventory(inv_gt, measure::readGroundTruth(in_.gt_dir), eo);
+    const measure::GroundTruth gt = measure::readGroundTruth(in_.gt_dir);
+    eo.in_view = referenceStationsInView(gt, kfs);
+    ev = measure::evaluateInventory(inv_gt, gt, eo);
   }
   std::size_t measured = 0, stations = 0;
   double max_w = 0;
@@ -969,7 +1018,9 @@ void Runner::report(StageRecord& r) {
     (void)pos_sum;
     g.measurement = {
         {"reference stations", std::to_string(ev->reference_stations)},
-        {"measured (share)", fmt::format("{} ({:.1f} %)", ev->measured, 100 * ev->share_measured)},
+        {"in view of a keyframe", fmt::format("{} (true poses, occlusion, angle and footprint limits)", ev->reference_in_view)},
+        {"measured (share of those in view / of all)", fmt::format("{} ({:.1f} % / {:.1f} %)", ev->measured_in_view,
+                                                                   100 * ev->share_measured, 100 * ev->share_measured_all)},
         {"mean absolute error (MAE)", fmt::format("{:.3f} mm (paper 0.09 mm)", ev->mean_abs_error_mm)},
         {"mean relative error", fmt::format("{:.1f} % (paper 14.4 %)", 100 * ev->mean_rel_error)},
         {"median absolute error", fmt::format("{:.3f} mm", ev->median_abs_error_mm)},
@@ -983,7 +1034,8 @@ void Runner::report(StageRecord& r) {
         {"reference cracks found", fmt::format("{} of {}", ev->cracks_found, ev->cracks_reference)}};
     measure::writeEvaluationJson(*ev, path(out_, "08-report/eval.json"));
     res_.summary["gt"] = {{"mae_mm", ev->mean_abs_error_mm}, {"mre", ev->mean_rel_error},
-                          {"share_measured", ev->share_measured}, {"position_error_mm", ev->mean_position_error_mm}};
+                          {"share_measured", ev->share_measured}, {"share_measured_all", ev->share_measured_all},
+                          {"position_error_mm", ev->mean_position_error_mm}};
     // Odometry.
     const std::string gt_body = path(in_.gt_dir, "gt_body.tum");
     if (fs::exists(gt_body)) {
@@ -1114,6 +1166,26 @@ io::PointCloud voxelThin(const io::PointCloud& cloud, double leaf_m) {
     out.setField(name, std::move(sum), cloud.typeOf(name));
   }
   return out;
+}
+
+std::shared_ptr<const sim::Scene> loadGroundTruthScene(const std::string& gt_dir) {
+  const std::string file = path(gt_dir, "scene.yaml");
+  if (!fs::exists(file)) throw std::runtime_error(file + ": not found (no scene geometry in the ground truth)");
+  sim::SceneSpec spec;
+  try {
+    spec = sim::loadSceneSpec(file);
+  } catch (const std::exception& first) {
+    try {
+      YAML::Node y = YAML::LoadFile(file);
+      y.remove("rig");
+      YAML::Emitter e;
+      e << y;
+      spec = sim::parseSceneSpec(e.c_str(), file, gt_dir);
+    } catch (const std::exception&) {
+      throw std::runtime_error(first.what());
+    }
+  }
+  return std::make_shared<const sim::Scene>(std::make_shared<const sim::SceneSpec>(std::move(spec)));
 }
 
 std::string defaultModelPath() {

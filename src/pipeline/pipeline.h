@@ -4,6 +4,7 @@
 // --out with a manifest, so that a run can resume from any stage (docs/pipeline.md).
 #include <nlohmann/json.hpp>
 
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -12,6 +13,7 @@
 #include "pipeline/options.h"
 #include "pipeline/report.h"
 #include "pipeline/stages.h"
+#include "sim/scene.h"
 
 namespace crackscan::pipeline {
 
@@ -40,6 +42,12 @@ RunResult runPipeline(const RunInputs& inputs, const PipelineOptions& options);
 /// Voxel-centroid thinning: one point per occupied voxel of `leaf_m`, at the mean position, every
 /// field averaged. Points are kept in order of first occurrence.
 io::PointCloud voxelThin(const io::PointCloud& cloud, double leaf_m);
+
+/// The simulated scene of a ground-truth folder (`crackscan simulate --out`: its scene.yaml), for
+/// ray casts (occlusion, stand-off). The rig section is left out when the file cannot be read as it
+/// is (a copied preset names its rig file relative to the original folder): only the geometry is
+/// needed. Throws std::runtime_error naming the file when there is none or it cannot be read.
+std::shared_ptr<const sim::Scene> loadGroundTruthScene(const std::string& gt_dir);
 
 /// Where the shipped segmentation model is: $CRACKSCAN_MODEL, ./models, the source tree.
 std::string defaultModelPath();

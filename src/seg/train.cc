@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "core/atomic_file.h"
+#include "core/seed_split.h"
 #include "seg/model_io.h"
 
 namespace crackscan::seg {
@@ -275,13 +276,13 @@ TrainResult train(const TrainOptions& opt, const TrainCallback& cb) {
         st.best_epoch = epoch + 1;
         ev.best = true;
         nlohmann::json meta = {{"training", meta_opts}, {"epoch", epoch + 1},
-                               {"val_iou", ev.val_iou}};
+                               {"val_iou", ev.val_iou}, {"scene_seed_split", kSeedSplitRule}};
         saveModel(net, norm, opt.threshold, best_path, meta);
       }
       net->train();
     }
     st.epoch = epoch + 1;
-    nlohmann::json meta = {{"training", meta_opts}, {"epoch", epoch + 1}};
+    nlohmann::json meta = {{"training", meta_opts}, {"epoch", epoch + 1}, {"scene_seed_split", kSeedSplitRule}};
     if (ev.val_iou >= 0) meta["val_iou"] = ev.val_iou;
     saveModel(net, norm, opt.threshold, res.model_path, meta);
     saveCheckpoint(ckpt_path, net, *optim, st, meta_opts.dump());

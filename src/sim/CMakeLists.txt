@@ -1,6 +1,7 @@
 # sim: handheld-rig simulator with ground truth (scene/camera part + motion part).
-set(CRACKSCAN_SIM_SOURCES scene_spec.cc scene.cc render.cc ground_truth.cc simulator.cc)
-foreach(f trajectory.cc imu_sim.cc lidar_sim.cc)
+set(CRACKSCAN_SIM_SOURCES scene_spec.cc scene.cc render.cc ground_truth.cc simulator.cc scene_writer.cc
+  random_scene.cc)
+foreach(f trajectory.cc imu_sim.cc lidar_sim.cc paths.cc)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${f})
     list(APPEND CRACKSCAN_SIM_SOURCES ${f})
   endif()
@@ -14,6 +15,8 @@ target_compile_definitions(crackscan_sim PRIVATE
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/configs/ DESTINATION share/crackscan/configs)
 
 crackscan_add_test(sim_test SOURCES scene_test.cc render_test.cc DEPS crackscan_sim)
+# random inspection scenes (generator, YAML writer, golden family scenes)
+crackscan_add_test(random_scene_test SOURCES random_scene_test.cc DEPS crackscan_sim)
 if(CRACKSCAN_BUILD_BENCHMARKS)
   # Renderer rays/s, `demo` seconds, 10 s of walkway-slab at full resolution, bag MB per minute.
   add_executable(simulate_bench simulate_bench.cc)
@@ -23,6 +26,7 @@ endif()
 
 # motion part (trajectory, IMU, LiDAR): tests and benchmark
 crackscan_add_test(motion_test SOURCES motion_test.cc DEPS crackscan_sim TBB::tbb)
+crackscan_add_test(paths_test SOURCES paths_test.cc DEPS crackscan_sim)
 if(CRACKSCAN_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/lidar_bench.cc)
   add_executable(lidar_bench lidar_bench.cc)
   target_link_libraries(lidar_bench PRIVATE crackscan_sim TBB::tbb)

@@ -13,6 +13,7 @@
 // middle of the +-20.15 deg vertical field of view. Azimuth follows Hesai: 0 at LiDAR +y, growing
 // clockwise seen from above (towards +x); the sweep seam (azimuth 0) is therefore behind the
 // camera, and the object the camera looks at is never split between two sweeps.
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -31,7 +32,8 @@ inline Vec3 gravityWorld() { return Vec3(0.0, 0.0, -kGravity); }
 /// Shape of the handheld path beyond what TrajectorySpec says.
 struct BodyTrajectoryOptions {
   double ramp_s = 3.0;                   ///< [s] C2 blend from rest into motion after static_start_s
-                                         ///< (at most half the moving time)
+                                         ///< (at most half the moving time); on a waypoint path
+                                         ///< only the tremor's fade-in and fade-out
   double start_angle_deg = -90.0;        ///< [deg] polar angle of the start point on the ellipse
   double vertical_cycles_per_loop = 2.0; ///< up/down cycles of height_amplitude per revolution
   int tremor_terms = 3;                  ///< sinusoids per tremor axis (3 position + 3 rotation)
@@ -58,6 +60,13 @@ struct BodyState {
 /// Everything is a closed-form function of t differentiated exactly (second-order forward-mode
 /// derivatives), so IMU samples are consistent with the poses to rounding. For t <= static_start_s
 /// the rig is exactly at rest; t < 0 gives the rest pose, t > duration continues the motion.
+///
+/// With spec.waypoints (>= 2) the camera centre and its look-at point instead follow C2 piecewise
+/// quintic curves through the waypoints (position and look-at exactly at each time_s, counted from
+/// the end of the static start), starting from rest (zero velocity and acceleration) at the first
+/// waypoint and stopping at the last one; the tremor fades in after the start and out before the
+/// stop, so from static_start_s + last time_s on the rig holds the final pose exactly.
+/// duration_s must be at least static_start_s + the last time_s.
 class BodyTrajectory {
  public:
   /// Throws std::invalid_argument naming the bad TrajectorySpec / options field. Pass the rig's
@@ -89,6 +98,12 @@ class BodyTrajectory {
   double phi0_ = 0;        ///< [rad] start polar angle
   double loop_rate_ = 0;   ///< [rad/s] polar angle rate after the ramp
   std::vector<Sinusoid> tremor_[6];  ///< x y z [m] in world, rx ry rz [rad] in the camera frame
+  // Waypoint path (empty: ellipse). Segment i spans knot_s_[i]..knot_s_[i+1] (time since the end
+  // of the static start); a curve there is sum_k coeff[k] x^k with x in [0, 1] across the segment.
+  using Quintic = std::array<Vec3, 6>;
+  std::vector<double> knot_s_;        ///< [s] waypoint times
+  std::vector<Quintic> centre_poly_;  ///< [m] camera centre, one per segment
+  std::vector<Quintic> target_poly_;  ///< [m] look-at point, one per segment
 };
 
 /// True IMU biases at one sample (ground truth for estimator tests).

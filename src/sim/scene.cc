@@ -57,6 +57,7 @@ struct Prim {
   double r = 0, hh = 0;  // cylinder radius, half height
   PrimitiveType type;
   int faces = 1;
+  bool inside = false;  // cylinder lining seen from inside: normal to the axis, open caps
 };
 
 }  // namespace
@@ -87,6 +88,7 @@ namespace {
 Prim makePrim(const PrimitiveSpec& s) {
   Prim P;
   P.type = s.type;
+  P.inside = s.inside && s.type == PrimitiveType::kCylinder;
   P.R_world_local = s.T_world_local.linear();
   P.R_local_world = P.R_world_local.transpose();
   P.t_local_world = -P.R_local_world * s.T_world_local.translation();
@@ -201,11 +203,12 @@ bool intersectLocal(const Prim& P, const Vec3& o, const Vec3& d, double t_min, d
         *face = 0;
         const Vec3 p = o + t * d;
         *n_local = Vec3(p.x(), p.y(), 0).normalized();
+        if (P.inside) *n_local = -*n_local;
         break;
       }
     }
   }
-  if (std::abs(d.z()) > 1e-15) {
+  if (std::abs(d.z()) > 1e-15 && !P.inside) {  // a lining's caps are open
     for (int s : {1, 2}) {
       const double zc = s == 1 ? P.hh : -P.hh;
       const double t = (zc - o.z()) / d.z();
@@ -264,7 +267,7 @@ Vec3 closestLocal(const Prim& P, const Vec3& q, int* face) {
   const double rc = std::min(rho, P.r);
   const Vec3 top(rc * dir.x(), rc * dir.y(), P.hh), bot(rc * dir.x(), rc * dir.y(), -P.hh);
   const double ds = (q - side).norm(), dt = (q - top).norm(), db = (q - bot).norm();
-  if (ds <= dt && ds <= db) { *face = 0; return side; }
+  if (P.inside || (ds <= dt && ds <= db)) { *face = 0; return side; }
   if (dt <= db) { *face = 1; return top; }
   *face = 2;
   return bot;
@@ -277,7 +280,7 @@ Vec3 normalLocal(const Prim& P, const Vec3& p, int face) {
     return n;
   }
   if (P.type == PrimitiveType::kPlane) return Vec3::UnitZ();
-  if (face == 0) return Vec3(p.x(), p.y(), 0).normalized();
+  if (face == 0) return (P.inside ? -1.0 : 1.0) * Vec3(p.x(), p.y(), 0).normalized();
   return Vec3(0, 0, face == 1 ? 1.0 : -1.0);
 }
 
@@ -298,6 +301,7 @@ double distanceToFace(const Prim& P, const Vec3& q, int f) {
     const double dz = std::max(0.0, std::abs(q.z()) - P.hh);
     return std::hypot(rho - P.r, dz);
   }
+  if (P.inside) return kInf;  // open caps carry no markings
   const double zc = f == 1 ? P.hh : -P.hh;
   return std::hypot(q.z() - zc, std::max(0.0, rho - P.r));
 }

@@ -23,7 +23,7 @@ struct Ray {
 struct SurfaceHit {
   double t = 0;          ///< [m] ray parameter (distance along the unit direction)
   Vec3 p_world;          ///< [m]
-  Vec3 n_world;          ///< unit outward normal
+  Vec3 n_world;          ///< unit outward normal (cylinder with `inside`: towards the axis)
   int primitive = -1;    ///< index into SceneSpec::primitives
   int face = -1;         ///< box 0..5 (+x -x +y -y +z -z), plane 0, cylinder 0 side / 1 top / 2 bottom
 };
@@ -72,8 +72,20 @@ struct RigSpec {
   bool noise_free = false;              ///< disable all sensor noise (tests)
 };
 
-/// Handheld path around the object: counter-clockwise loop(s) with tremor, static start.
+/// One waypoint of a waypoint path (TrajectorySpec::waypoints).
+struct TrajectoryWaypoint {
+  double time_s = 0;          ///< [s] since the end of the static start; strictly increasing, first = 0
+  Vec3 position = Vec3::Zero();  ///< [m] world camera centre at time_s
+  Vec3 look_at = Vec3::Zero();   ///< [m] world point the camera aims at, at time_s
+};
+
+/// Handheld path: by default counter-clockwise loop(s) of an ellipse around the object; with
+/// `waypoints`, a smooth path through them (lawnmower along a wall, arc under a deck, tunnel walk).
+/// Tremor and the static start apply to both.
 struct TrajectorySpec {
+  /// Non-empty (>= 2): the camera centre and its look-at point follow smooth interpolating curves
+  /// through these, and center/radius_*/height*/loops/look_at are ignored.
+  std::vector<TrajectoryWaypoint> waypoints;
   Vec3 center = Vec3::Zero();      ///< [m] world point the path circles
   double radius_x = 1.2, radius_y = 0.6;  ///< [m] ellipse semi-axes of the path (stand-off 0.3-1 m)
   double height = 0.9;             ///< [m] rig height above ground

@@ -3,9 +3,11 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <set>
 #include <sstream>
@@ -154,12 +156,53 @@ void applyRig(const YAML::Node& n, const Ctx& c, const std::string& where, RigSp
   parseRigFields(n, c, where, rig);
 }
 
+/// Waypoint rules shared by the parser (file and field in the message) and SceneSpec::check().
+void checkWaypoints(const TrajectorySpec& t, const std::function<void(const std::string&, const std::string&)>& fail) {
+  const auto& p = t.waypoints;
+  if (p.empty()) return;
+  if (p.size() < 2) fail("trajectory.waypoints", "needs at least 2 waypoints, got " + std::to_string(p.size()));
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const std::string w = "trajectory.waypoints[" + std::to_string(i) + "].";
+    if (!std::isfinite(p[i].time_s)) fail(w + "time_s", "must be finite");
+    if (i == 0 && p[i].time_s != 0.0) fail(w + "time_s", "must be 0 (seconds after the static start)");
+    if (i > 0 && !(p[i].time_s > p[i - 1].time_s)) {
+      std::ostringstream prev;
+      prev << p[i - 1].time_s;
+      fail(w + "time_s", "must be greater than the previous (" + prev.str() + ")");
+    }
+    if (!p[i].position.allFinite()) fail(w + "position", "must be finite");
+    if (!p[i].look_at.allFinite()) fail(w + "look_at", "must be finite");
+    if (!((p[i].look_at - p[i].position).norm() > 0)) fail(w + "look_at", "must differ from position");
+  }
+  if (!(t.duration_s >= t.static_start_s + p.back().time_s)) {
+    std::ostringstream need;
+    need << t.static_start_s + p.back().time_s;
+    fail("trajectory.duration_s", "must cover static_start_s + the last waypoint's time_s (" + need.str() + " s)");
+  }
+}
+
 void parseTrajectory(const YAML::Node& n, const Ctx& c, TrajectorySpec& t) {
   const std::string w = "trajectory";
   c.allowOnly(n, w,
               {"center", "radius_x", "radius_y", "height", "height_amplitude", "duration_s", "static_start_s",
-               "loops", "tremor_amplitude_m", "tremor_amplitude_deg", "look_at"});
+               "loops", "tremor_amplitude_m", "tremor_amplitude_deg", "look_at", "waypoints"});
   auto f = [&](const char* k) { return Ctx::join(w, k); };
+  if (n["waypoints"]) {
+    const YAML::Node& list = n["waypoints"];
+    if (!list.IsSequence()) c.fail(f("waypoints"), "expected a list of {time_s, position, look_at}");
+    t.waypoints.clear();
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const std::string wi = f("waypoints") + "[" + std::to_string(i) + "]";
+      c.allowOnly(list[i], wi, {"time_s", "position", "look_at"});
+      TrajectoryWaypoint p;
+      for (const char* key : {"time_s", "position", "look_at"})
+        if (!list[i][key]) c.fail(Ctx::join(wi, key), "missing");
+      p.time_s = c.num(list[i]["time_s"], Ctx::join(wi, "time_s"));
+      p.position = c.vec3(list[i]["position"], Ctx::join(wi, "position"));
+      p.look_at = c.vec3(list[i]["look_at"], Ctx::join(wi, "look_at"));
+      t.waypoints.push_back(p);
+    }
+  }
   if (n["center"]) t.center = c.vec3(n["center"], f("center"));
   if (n["look_at"]) t.look_at = c.vec3(n["look_at"], f("look_at"));
 #define CS_NUM(key) \
@@ -167,6 +210,9 @@ void parseTrajectory(const YAML::Node& n, const Ctx& c, TrajectorySpec& t) {
   CS_NUM(radius_x) CS_NUM(radius_y) CS_NUM(height) CS_NUM(height_amplitude) CS_NUM(duration_s)
   CS_NUM(static_start_s) CS_NUM(loops) CS_NUM(tremor_amplitude_m) CS_NUM(tremor_amplitude_deg)
 #undef CS_NUM
+  // A waypoint path without duration_s ends where the rig stops.
+  if (!t.waypoints.empty() && !n["duration_s"]) t.duration_s = t.static_start_s + t.waypoints.back().time_s;
+  checkWaypoints(t, [&c](const std::string& field, const std::string& why) { c.fail(field, why); });
   if (!(t.duration_s > 0)) c.fail(f("duration_s"), "must be positive");
   if (!(t.radius_x > 0) || !(t.radius_y > 0)) c.fail(f("radius_x"), "radii must be positive");
   if (t.static_start_s < 0 || t.static_start_s >= t.duration_s)
@@ -229,7 +275,8 @@ int lookup(const std::map<std::string, int>& names, const YAML::Node& n, const C
 
 PrimitiveSpec parsePrimitive(const YAML::Node& n, const Ctx& c, const std::string& w,
                              const std::map<std::string, int>& materials) {
-  c.allowOnly(n, w, {"name", "type", "center", "rotation_deg", "size", "radius", "height", "material", "object"});
+  c.allowOnly(n, w,
+              {"name", "type", "center", "rotation_deg", "size", "radius", "height", "material", "object", "inside"});
   auto f = [&](const char* k) { return Ctx::join(w, k); };
   PrimitiveSpec p;
   if (!n["name"]) c.fail(f("name"), "missing");
@@ -265,6 +312,8 @@ PrimitiveSpec parsePrimitive(const YAML::Node& n, const Ctx& c, const std::strin
   if (!n["material"]) c.fail(f("material"), "missing");
   p.material = lookup(materials, n["material"], c, f("material"), "material");
   if (n["object"]) p.is_object = c.boolean(n["object"], f("object"));
+  if (n["inside"]) p.inside = c.boolean(n["inside"], f("inside"));
+  if (p.inside && p.type != PrimitiveType::kCylinder) c.fail(f("inside"), "only cylinders can be seen from inside");
   return p;
 }
 
@@ -400,6 +449,9 @@ void SceneSpec::check() const {
   for (std::size_t i = 0; i < primitives.size(); ++i)
     if (primitives[i].material < 0 || primitives[i].material >= static_cast<int>(materials.size()))
       bad("primitives[" + std::to_string(i) + "].material", "index out of range");
+  for (std::size_t i = 0; i < primitives.size(); ++i)
+    if (primitives[i].inside && primitives[i].type != PrimitiveType::kCylinder)
+      bad("primitives[" + std::to_string(i) + "].inside", "only cylinders can be seen from inside");
   for (std::size_t i = 0; i < cracks.size(); ++i) {
     const auto& k = cracks[i];
     const std::string w = "cracks[" + std::to_string(i) + "]";
@@ -420,6 +472,7 @@ void SceneSpec::check() const {
   if (rig.supersampling < 1) bad("rig.supersampling", "must be at least 1");
   if (!(rig.image_scale > 0 && rig.image_scale <= 1)) bad("rig.image_scale", "must be in (0, 1]");
   if (!(trajectory.duration_s > 0)) bad("trajectory.duration_s", "must be positive");
+  checkWaypoints(trajectory, bad);
   rig.calibration.check();
 }
 

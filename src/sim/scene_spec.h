@@ -45,6 +45,9 @@ struct PrimitiveSpec {
   double height = 1.0;       ///< [m] cylinder, centred on the local origin
   int material = 0;          ///< index into SceneSpec::materials
   bool is_object = false;    ///< the inspected member (true dimensions are written for it)
+  /// Cylinder only: a lining seen from inside (tunnel segment). The side's normal faces the axis
+  /// and the caps are open (neither hit nor snapped to), so the rig can walk through the tube.
+  bool inside = false;
 };
 
 /// A crack: polyline draped onto its host primitive's surface (it may wrap over edges onto the

@@ -92,6 +92,95 @@ double smoothIntegral(double x) { return x * x * x * x * (x * (x - 3.0) + 2.5); 
   throw std::invalid_argument("BodyTrajectory: " + field + " " + why);
 }
 
+/// S(u / ramp) as a jet in t where du/dt = du_dt: 0 for u <= 0, 1 from u >= ramp on (C2 both sides).
+Jet fade(double u, double ramp, double du_dt) {
+  if (u <= 0) return {};
+  const double x = u / ramp;
+  if (x >= 1) return constant(1.0);
+  return {smooth(x), du_dt * smoothD1(x) / ramp, smoothD2(x) / (ramp * ramp)};
+}
+
+/// Knot velocities and accelerations of the C2 cubic spline through (s_i, y_i) with zero end
+/// velocities (clamped). Moments M_i = y''(s_i) solve the tridiagonal system
+///   h_{i-1} M_{i-1} + 2 (h_{i-1} + h_i) M_i + h_i M_{i+1} = 6 (d_i - d_{i-1}),  d_i = (y_{i+1} - y_i) / h_i,
+/// closed by 2 h_0 M_0 + h_0 M_1 = 6 d_0 and h_{n-1} M_{n-1} + 2 h_{n-1} M_n = -6 d_{n-1} (y' = 0 at
+/// both ends); it is strictly diagonally dominant, so the Thomas algorithm is stable. Then
+/// y'_i = d_i - h_i (2 M_i + M_{i+1}) / 6.
+void clampedCubicKnots(const std::vector<double>& s, const std::vector<Vec3>& y, std::vector<Vec3>& v,
+                       std::vector<Vec3>& a) {
+  const std::size_t n = s.size() - 1;  // segments
+  std::vector<double> h(n), c(n + 1, 0.0);
+  std::vector<Vec3> d(n), r(n + 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    h[i] = s[i + 1] - s[i];
+    d[i] = (y[i + 1] - y[i]) / h[i];
+  }
+  // Forward sweep: row i is lower * M_{i-1} + diag * M_i + upper * M_{i+1} = rhs.
+  for (std::size_t i = 0; i <= n; ++i) {
+    const double lower = i > 0 ? h[i - 1] : 0.0;
+    const double upper = i < n ? h[i] : 0.0;
+    const double diag = 2.0 * (lower + upper);
+    const Vec3 rhs = 6.0 * ((i < n ? d[i] : Vec3::Zero()) - (i > 0 ? d[i - 1] : Vec3::Zero()));
+    const double m = diag - (i > 0 ? lower * c[i - 1] : 0.0);
+    c[i] = upper / m;
+    r[i] = (rhs - (i > 0 ? Vec3(lower * r[i - 1]) : Vec3::Zero())) / m;
+  }
+  std::vector<Vec3> M(n + 1);
+  M[n] = r[n];
+  for (std::size_t i = n; i-- > 0;) M[i] = r[i] - c[i] * M[i + 1];
+  v.assign(n + 1, Vec3::Zero());
+  a = M;
+  for (std::size_t i = 1; i < n; ++i) v[i] = d[i] - h[i] * (2.0 * M[i] + M[i + 1]) / 6.0;
+}
+
+/// Quintic Hermite segment on x in [0, 1] with value, slope and curvature given at both ends
+/// (slopes and curvatures already scaled to x: V = h y', A = h^2 y''):
+/// p(x) = P0 + V0 x + A0/2 x^2 + c3 x^3 + c4 x^4 + c5 x^5, c3..c5 from p, p', p'' at x = 1.
+std::array<Vec3, 6> quinticHermite(const Vec3& P0, const Vec3& V0, const Vec3& A0, const Vec3& P1, const Vec3& V1,
+                                   const Vec3& A1) {
+  const Vec3 D = P1 - P0;
+  return {P0,
+          V0,
+          0.5 * A0,
+          10.0 * D - 6.0 * V0 - 4.0 * V1 - 1.5 * A0 + 0.5 * A1,
+          -15.0 * D + 8.0 * V0 + 7.0 * V1 + 1.5 * A0 - A1,
+          6.0 * D - 3.0 * V0 - 3.0 * V1 - 0.5 * A0 + 0.5 * A1};
+}
+
+/// C2 curve through the waypoints' values y_i at times s_i, from rest at s_0 to rest at s_n.
+/// The clamped cubic spline is C2 but starts and stops with a jolt (y'' != 0 at the ends); taking
+/// its knot slopes and curvatures and zeroing the end curvatures, each segment becomes the quintic
+/// Hermite interpolant of (y, y', y'') at its two knots, so the joined curve is still C2 (shared
+/// y, y', y'' at every knot) and starts and stops with zero velocity and acceleration. With two
+/// waypoints it is the minimum-jerk move y0 + (y1 - y0) S(x).
+std::vector<std::array<Vec3, 6>> waypointCurve(const std::vector<double>& s, const std::vector<Vec3>& y) {
+  std::vector<Vec3> v, a;
+  clampedCubicKnots(s, y, v, a);
+  a.front() = a.back() = Vec3::Zero();
+  std::vector<std::array<Vec3, 6>> out;
+  for (std::size_t i = 0; i + 1 < s.size(); ++i) {
+    const double h = s[i + 1] - s[i];
+    out.push_back(quinticHermite(y[i], h * v[i], h * h * a[i], y[i + 1], h * v[i + 1], h * h * a[i + 1]));
+  }
+  return out;
+}
+
+/// The curve at tau (time since the end of the static start) as a jet: Horner in x = (tau - s_i)/h
+/// with dx/dt = 1/h; outside [s_0, s_n] the first value or `last` (the last waypoint exactly, which
+/// the polynomial meets only to rounding) with zero derivatives.
+JVec evalCurve(const std::vector<std::array<Vec3, 6>>& poly, const std::vector<double>& s, const Vec3& last,
+               double tau) {
+  if (tau <= s.front()) return constantVec(poly.front()[0]);
+  if (tau >= s.back()) return constantVec(last);
+  const std::size_t i =
+      std::min<std::size_t>(std::upper_bound(s.begin(), s.end(), tau) - s.begin() - 1, poly.size() - 1);
+  const double h = s[i + 1] - s[i];
+  const Jet x{(tau - s[i]) / h, 1.0 / h, 0.0};
+  JVec out = constantVec(poly[i][5]);
+  for (int k = 4; k >= 0; --k) out = add(scale(x, out), constantVec(poly[i][k]));
+  return out;
+}
+
 }  // namespace
 
 void BodyTrajectoryOptions::check() const {
@@ -107,18 +196,42 @@ BodyTrajectory::BodyTrajectory(const TrajectorySpec& spec, std::uint64_t seed, c
                                const BodyTrajectoryOptions& options)
     : spec_(spec), options_(options), T_imu_camera_(T_imu_camera) {
   options_.check();
-  if (!(spec.radius_x > 0) || !(spec.radius_y > 0)) bad("trajectory.radius_x/radius_y", "must be > 0");
+  const bool waypoint_path = !spec.waypoints.empty();
+  if (!waypoint_path && (!(spec.radius_x > 0) || !(spec.radius_y > 0)))
+    bad("trajectory.radius_x/radius_y", "must be > 0");
   if (!(spec.static_start_s >= 0)) bad("trajectory.static_start_s", "must be >= 0");
   if (!(spec.duration_s > spec.static_start_s))
     bad("trajectory.duration_s", "must exceed static_start_s (" + std::to_string(spec.static_start_s) +
                                      " s), got " + std::to_string(spec.duration_s));
-  // Short recordings: the ramp takes at most half of the moving time.
-  options_.ramp_s = std::min(options_.ramp_s, 0.5 * (spec.duration_s - spec.static_start_s));
-  if (!(spec.loops >= 0)) bad("trajectory.loops", "must be >= 0");
-  if (!(spec.height_amplitude >= 0)) bad("trajectory.height_amplitude", "must be >= 0");
+  if (waypoint_path) {
+    const auto& w = spec.waypoints;
+    if (w.size() < 2) bad("trajectory.waypoints", "needs at least 2 waypoints, got " + std::to_string(w.size()));
+    for (std::size_t i = 0; i < w.size(); ++i) {
+      const std::string f = "trajectory.waypoints[" + std::to_string(i) + "].";
+      if (!std::isfinite(w[i].time_s)) bad(f + "time_s", "must be finite");
+      if (i == 0 && w[i].time_s != 0.0)
+        bad(f + "time_s", "must be 0 (time since the end of the static start), got " + std::to_string(w[i].time_s));
+      if (i > 0 && !(w[i].time_s > w[i - 1].time_s))
+        bad(f + "time_s", "must be greater than the previous (" + std::to_string(w[i - 1].time_s) + ")");
+      if (!w[i].position.allFinite()) bad(f + "position", "must be finite");
+      if (!w[i].look_at.allFinite()) bad(f + "look_at", "must be finite");
+      if (!((w[i].look_at - w[i].position).norm() > 0)) bad(f + "look_at", "must differ from position");
+    }
+    if (!(spec.duration_s >= spec.static_start_s + w.back().time_s))
+      bad("trajectory.duration_s", "must cover static_start_s + the last waypoint's time_s (" +
+                                       std::to_string(spec.static_start_s + w.back().time_s) + " s), got " +
+                                       std::to_string(spec.duration_s));
+    // The tremor fades in after the start and out before the stop, each within half the move.
+    options_.ramp_s = std::min(options_.ramp_s, 0.5 * w.back().time_s);
+  } else {
+    // Short recordings: the ramp takes at most half of the moving time.
+    options_.ramp_s = std::min(options_.ramp_s, 0.5 * (spec.duration_s - spec.static_start_s));
+    if (!(spec.loops >= 0)) bad("trajectory.loops", "must be >= 0");
+    if (!(spec.height_amplitude >= 0)) bad("trajectory.height_amplitude", "must be >= 0");
+  }
   if (!(spec.tremor_amplitude_m >= 0) || !(spec.tremor_amplitude_deg >= 0))
     bad("trajectory.tremor_amplitude_m/deg", "must be >= 0");
-  if (!spec.center.allFinite() || !spec.look_at.allFinite() || !std::isfinite(spec.height))
+  if (!waypoint_path && (!spec.center.allFinite() || !spec.look_at.allFinite() || !std::isfinite(spec.height)))
     bad("trajectory.center/look_at/height", "must be finite");
 
   phi0_ = options_.start_angle_deg * M_PI / 180.0;
@@ -126,6 +239,17 @@ BodyTrajectory::BodyTrajectory(const TrajectorySpec& spec, std::uint64_t seed, c
   // T_move - ramp/2 at the end, where phi must have turned by 2 pi loops.
   const double t_move = spec.duration_s - spec.static_start_s;
   loop_rate_ = 2.0 * M_PI * spec.loops / (t_move - 0.5 * options_.ramp_s);
+
+  if (waypoint_path) {
+    std::vector<Vec3> centres, targets;
+    for (const auto& w : spec.waypoints) {
+      knot_s_.push_back(w.time_s);
+      centres.push_back(w.position);
+      targets.push_back(w.look_at);
+    }
+    centre_poly_ = waypointCurve(knot_s_, centres);
+    target_poly_ = waypointCurve(knot_s_, targets);
+  }
 
   // Tremor: per axis a few sinusoids with random frequency, phase and weight; weights sum to the
   // amplitude so that the peak never exceeds it.
@@ -146,37 +270,68 @@ BodyTrajectory::BodyTrajectory(const TrajectorySpec& spec, std::uint64_t seed, c
     tremor_[axis] = std::move(terms);
   }
 
-  // The look-at frame is undefined when the camera looks straight up or down.
-  for (int i = 0; i <= 720; ++i) {
-    const double t = spec.duration_s * i / 720.0;
+  // The look-at frame is undefined when the camera looks straight up or down (or, on a waypoint
+  // path, when the camera centre runs into its look-at point). Waypoint paths are probed on every
+  // segment too, however short.
+  std::vector<double> probes;
+  for (int i = 0; i <= 720; ++i) probes.push_back(spec.duration_s * i / 720.0);
+  for (std::size_t k = 0; k + 1 < knot_s_.size(); ++k)
+    for (int j = 0; j < 32; ++j)
+      probes.push_back(spec.static_start_s + knot_s_[k] + (knot_s_[k + 1] - knot_s_[k]) * j / 32.0);
+  const std::string aim = waypoint_path ? "trajectory.waypoints" : "trajectory.look_at";
+  for (const double t : probes) {
+    if (waypoint_path) {
+      const double tau = t - spec.static_start_s;
+      const Vec3 gap = part(evalCurve(target_poly_, knot_s_, spec.waypoints.back().look_at, tau), 0) -
+                       part(evalCurve(centre_poly_, knot_s_, spec.waypoints.back().position, tau), 0);
+      if (!(gap.norm() >= 0.01))
+        bad(aim, "bring the camera centre within 1 cm of its look-at point (t=" + std::to_string(t) + " s)");
+    }
     const Vec3 z_camera = T_world_camera(t).linear().col(2);
-    if (std::abs(z_camera.z()) > std::cos(5.0 * M_PI / 180.0))
-      bad("trajectory.look_at", "is within 5 deg of straight above/below the path (t=" + std::to_string(t) + " s)");
+    if (!z_camera.allFinite() || std::abs(z_camera.z()) > std::cos(5.0 * M_PI / 180.0))
+      bad(aim, "is within 5 deg of straight above/below the path (t=" + std::to_string(t) + " s)");
   }
 }
 
 double BodyTrajectory::duration() const { return spec_.duration_s; }
 
 BodyState BodyTrajectory::state(double t) const {
-  // Ramp jets: progress P(tau) = int S (drives the polar angle) and weight W(tau) = S (fades the
-  // tremor in). Both vanish with their first two derivatives at tau = 0: exact rest before it.
   const double tau = t - spec_.static_start_s;
   const double ramp = options_.ramp_s;
-  Jet progress, weight;
-  if (tau > 0) {
-    const double x = tau / ramp;
-    if (x < 1) {
-      progress = {ramp * smoothIntegral(x), smooth(x), smoothD1(x) / ramp};
-      weight = {smooth(x), smoothD1(x) / ramp, smoothD2(x) / (ramp * ramp)};
-    } else {
-      progress = {tau - 0.5 * ramp, 1.0, 0.0};
-      weight = constant(1.0);
+  Jet weight;     // fades the tremor in (and out at the end of a waypoint path)
+  JVec p_path;    // camera centre without tremor
+  JVec target;    // look-at point
+  if (knot_s_.empty()) {
+    // Ramp jets: progress P(tau) = int S (drives the polar angle) and weight W(tau) = S (fades the
+    // tremor in). Both vanish with their first two derivatives at tau = 0: exact rest before it.
+    Jet progress;
+    if (tau > 0) {
+      const double x = tau / ramp;
+      if (x < 1) {
+        progress = {ramp * smoothIntegral(x), smooth(x), smoothD1(x) / ramp};
+        weight = {smooth(x), smoothD1(x) / ramp, smoothD2(x) / (ramp * ramp)};
+      } else {
+        progress = {tau - 0.5 * ramp, 1.0, 0.0};
+        weight = constant(1.0);
+      }
     }
+    const Jet turned = loop_rate_ * progress;  // phi - phi0
+    const Jet phi = constant(phi0_) + turned;
+    const Jet height =
+        constant(spec_.height) + spec_.height_amplitude * sin(options_.vertical_cycles_per_loop * turned);
+    // CCW ellipse (phi increasing).
+    p_path = {constant(spec_.center.x()) + spec_.radius_x * cos(phi),
+              constant(spec_.center.y()) + spec_.radius_y * sin(phi), height};
+    target = constantVec(spec_.look_at);
+  } else {
+    // Waypoint curves start and stop with zero velocity and acceleration (waypointCurve); the
+    // tremor weight S(tau / ramp) S((T - tau) / ramp) does the same, so the rig is exactly at rest
+    // before the first waypoint and from the last one on.
+    const double t_end = knot_s_.back();
+    weight = fade(tau, ramp, 1.0) * fade(t_end - tau, ramp, -1.0);
+    p_path = evalCurve(centre_poly_, knot_s_, spec_.waypoints.back().position, tau);
+    target = evalCurve(target_poly_, knot_s_, spec_.waypoints.back().look_at, tau);
   }
-  const Jet turned = loop_rate_ * progress;  // phi - phi0
-  const Jet phi = constant(phi0_) + turned;
-  const Jet height =
-      constant(spec_.height) + spec_.height_amplitude * sin(options_.vertical_cycles_per_loop * turned);
 
   const Jet time{t, 1.0, 0.0};
   Jet tremor[6];
@@ -186,13 +341,11 @@ BodyState BodyTrajectory::state(double t) const {
     tremor[axis] = weight * sum;
   }
 
-  // Camera centre: CCW ellipse (phi increasing) + positional tremor.
-  const JVec p_camera{constant(spec_.center.x()) + spec_.radius_x * cos(phi) + tremor[0],
-                      constant(spec_.center.y()) + spec_.radius_y * sin(phi) + tremor[1],
-                      height + tremor[2]};
+  // Camera centre: path + positional tremor.
+  const JVec p_camera{p_path[0] + tremor[0], p_path[1] + tremor[1], p_path[2] + tremor[2]};
   // Look-at frame (x right, y down, z forward): z to the target, x = z x up, y = z x x keeps the
   // image up on the world-up side.
-  const JVec z = normalized(add(constantVec(spec_.look_at), scale(constant(-1.0), p_camera)));
+  const JVec z = normalized(add(target, scale(constant(-1.0), p_camera)));
   const JVec x = normalized(cross(z, constantVec(Vec3::UnitZ())));
   const JVec y = cross(z, x);
   const JMat R_world_camera =

@@ -1,0 +1,110 @@
+// `crackscan bench scenes`: the pipeline over a family of simulated scenes (src/bench_scenes,
+// docs/benchmark.md). Parsing and printing only.
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "app/commands.h"
+#include "bench_scenes/runner.h"
+#include "bench_scenes/scenes.h"
+
+namespace crackscan::app {
+namespace {
+
+std::string fig(double v, const char* f) { return std::isfinite(v) ? fmt::format(f, v) : "-"; }
+
+void printScene(const bench::SceneResult& r, std::size_t done, std::size_t total) {
+  if (!r.ok) {
+    std::printf("[%zu/%zu] scene %-10s FAILED in %s: %s (log: scenes/%s/log.txt)\n", done, total, r.scene.id.c_str(),
+                r.failed_stage.c_str(), r.reason.c_str(), r.scene.id.c_str());
+  } else {
+    std::printf("[%zu/%zu] scene %-10s %-10s stand-off %s m, %s m/s, ATE %s mm, measured %zu/%zu in view (%s), "
+                "MAE %s mm, RE %s, off-crack %zu/%zu, cracks >= 0.3 mm %zu/%zu, hairline %zu/%zu, %.0f s\n",
+                done, total, r.scene.id.c_str(), r.member.c_str(), fig(r.standoff_m, "{:.2f}").c_str(),
+                fig(r.speed_m_s, "{:.2f}").c_str(), fig(r.ate_mm, "{:.1f}").c_str(), r.measured_in_view, r.in_view,
+                fig(100 * r.share_measured, "{:.1f} %").c_str(), fig(r.mae_mm, "{:.3f}").c_str(),
+                fig(100 * r.mean_re, "{:.1f} %").c_str(), r.stations_off_crack, r.stations_measured, r.wide_found,
+                r.wide_cracks, r.hairline_found, r.hairline_cracks, r.total_seconds);
+  }
+  std::fflush(stdout);
+}
+
+void printAggregate(const bench::Aggregate& a) {
+  std::string members;
+  for (const auto& [m, n] : a.members) members += fmt::format("{}{} {}", members.empty() ? "" : ", ", m, n);
+  std::printf("%-10s %zu scenes (%zu failed): median ATE %s mm, worst %s mm (%s); median share measured %s; pooled "
+              "MAE %s mm, RE %s over %zu stations; off-crack %s; cracks >= 0.3 mm found %zu/%zu, hairline %zu/%zu; %s\n",
+              a.name.c_str(), a.scenes, a.failed, fig(a.median_ate_mm, "{:.1f}").c_str(),
+              fig(a.worst_ate_mm, "{:.1f}").c_str(), a.worst_ate_scene.c_str(),
+              fig(100 * a.median_share_measured, "{:.1f} %").c_str(), fig(a.pooled_mae_mm, "{:.3f}").c_str(),
+              fig(100 * a.pooled_mean_re, "{:.1f} %").c_str(), a.matched_measured,
+              fig(100 * a.pooled_off_crack_share, "{:.1f} %").c_str(), a.wide_found, a.wide_cracks, a.hairline_found,
+              a.hairline_cracks, members.c_str());
+}
+
+}  // namespace
+
+void addBenchCommand(CLI::App& app) {
+  auto* bench_cmd = app.add_subcommand("bench", "Benchmarks of the whole pipeline");
+  bench_cmd->require_subcommand(1);
+  auto* cmd = bench_cmd->add_subcommand(
+      "scenes", "Simulate a family of scenes, run the pipeline on each with its ground truth (child processes), "
+                "aggregate the figures into DIR/bench.json, bench.csv, bench.html");
+  static std::string seeds, out, config, log_level = "info";
+  static std::vector<std::string> presets, files, steps = {"simulate", "run", "collect"};
+  static int jobs = 1;
+  static std::uint64_t noise_seed = 1;
+  static bool full = false, resimulate = false;
+  cmd->add_option("--seeds", seeds, "random-scene seeds: 1000-1019, 5, 1,3,7-9 (0-999 training/tuning, 1000+ evaluation)");
+  cmd->add_option("--preset", presets, "also (or instead) these preset scenes (configs/scenes), e.g. demo");
+  cmd->add_option("--scene", files, "also these scene YAML files")->check(CLI::ExistingFile);
+  cmd->add_option("--out", out, "output folder (scenes/<id>/{sim,run,log.txt}, bench.json/csv/html)")->required();
+  cmd->add_option("--jobs", jobs, "scenes at once")->check(CLI::PositiveNumber)->capture_default_str();
+  cmd->add_option("--stages", steps, "steps: simulate (cached), run, collect")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"simulate", "run", "collect"}))
+      ->capture_default_str();
+  cmd->add_flag("--full", full, "full-size random scenes (default: reduced; docs/benchmark.md)");
+  cmd->add_option("--config", config, "pipeline options YAML for every run")->check(CLI::ExistingFile);
+  cmd->add_option("--noise-seed", noise_seed, "sensor-noise seed of --preset / --scene scenes")->capture_default_str();
+  cmd->add_flag("--resimulate", resimulate, "simulate again even where a cached simulation matches");
+  cmd->add_option("--child-log-level", log_level, "--log-level of the child processes (their log.txt)")
+      ->capture_default_str();
+  cmd->callback([] {
+    if (seeds.empty() && presets.empty() && files.empty())
+      throw CLI::ValidationError("bench scenes", "give --seeds A-B and/or --preset NAME / --scene FILE");
+    std::vector<std::uint64_t> seed_list;
+    if (!seeds.empty()) {
+      try {
+        seed_list = bench::parseSeedList(seeds);
+      } catch (const std::invalid_argument& e) {
+        throw CLI::ValidationError("--seeds", e.what());
+      }
+    }
+    bench::BenchOptions o;
+    o.out_dir = out;
+    std::error_code ec;
+    o.exe = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+    if (ec) o.exe = "/proc/self/exe";
+    o.jobs = jobs;
+    o.full = full;
+    o.steps = steps;
+    o.config = config;
+    o.resimulate = resimulate;
+    o.log_level = log_level;
+    const auto scenes = bench::makeScenes(seed_list, presets, files, noise_seed);
+    spdlog::info("bench: {} scenes, {} at once, {} mode, into {}", scenes.size(), jobs, full ? "full" : "reduced", out);
+    const bench::BenchRun r = bench::runBench(scenes, o, printScene);
+    std::printf("\n");
+    for (const auto& a : r.aggregates) printAggregate(a);
+    for (const auto& a : r.aggregates)
+      for (const auto& w : a.warnings) spdlog::warn("{}", w);
+    std::printf("\n");
+    for (const auto& f : r.outputs) std::printf("%s\n", f.c_str());
+  });
+}
+
+}  // namespace crackscan::app
