@@ -15,5 +15,12 @@ if(CRACKSCAN_BUILD_BENCHMARKS)
 endif()
 # End-to-end on the project simulator; only while the simulator's motion part is in the tree.
 if(TARGET crackscan_sim AND EXISTS ${PROJECT_SOURCE_DIR}/src/sim/lidar_sim.cc)
-  crackscan_add_test(lio_sim_test SOURCES sim_odometry_test.cc DEPS crackscan_lio crackscan_sim)
+  # Test support: hard scenes (pier, wall, tunnel, ...) on the simulator, run and measured.
+  crackscan_add_library(crackscan_lio_simcases SOURCES sim_scenes.cc DEPS crackscan_lio crackscan_sim)
+  crackscan_add_test(lio_sim_test SOURCES sim_odometry_test.cc sim_hard_cases_test.cc DEPS crackscan_lio crackscan_sim crackscan_lio_simcases)
+  if(CRACKSCAN_BUILD_BENCHMARKS)
+    add_executable(lio_scene_bench lio_scene_bench.cc)
+    target_link_libraries(lio_scene_bench PRIVATE crackscan_lio_simcases)
+    crackscan_set_warnings(lio_scene_bench)
+  endif()
 endif()

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <ctime>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <stdexcept>
 
@@ -59,6 +60,28 @@ const char* toString(ScanStatus s) {
   return "unknown";
 }
 
+const char* toString(ScanQuality q) {
+  switch (q) {
+    case ScanQuality::kGood: return "good";
+    case ScanQuality::kDegenerate: return "degenerate";
+    case ScanQuality::kSuspect: return "suspect";
+    case ScanQuality::kLost: return "lost";
+  }
+  return "unknown";
+}
+
+std::string qualityReasonsString(unsigned mask) {
+  static const char* const kNames[] = {"degenerate", "few_matches", "high_residual", "large_correction",
+                                       "no_update",  "not_converged", "imu_gap",     "map_init"};
+  std::string s;
+  for (unsigned b = 0; b < 8; ++b) {
+    if (!(mask & (1u << b))) continue;
+    if (!s.empty()) s += '|';
+    s += kNames[b];
+  }
+  return s;
+}
+
 LidarInertialOdometry::LidarInertialOdometry(const LioOptions& options, const Pose& T_imu_lidar)
     : o_(options), T_imu_lidar_init_(T_imu_lidar), map_(options.map_voxel_m, options.map_cell_m, options.map_voxel_average) {
   o_.Check();
@@ -89,8 +112,10 @@ bool LidarInertialOdometry::initialize() {
     report_.warnings.push_back("accelerometer reports in g (static |acc| = " +
                                std::to_string(init.mean_acc_norm) + "); scaled to m/s^2");
   if (init.moving)
-    report_.warnings.push_back("IMU start does not look static (gyro std " + std::to_string(init.gyro_std) +
-                               " rad/s); initial gravity and gyro bias may be off");
+    report_.warnings.push_back("IMU start does not look static (still for " + std::to_string(init.still_s) +
+                               " s, gyro std " + std::to_string(init.gyro_std) +
+                               " rad/s): initialised from the first " + std::to_string(init.used_s) +
+                               " s with priors widened x" + std::to_string(o_.init_moving_prior_scale));
   t_origin_ = imu_.front().t;
   t_state_ = 0;
   imu_cursor_ = 0;
@@ -99,12 +124,14 @@ bool LidarInertialOdometry::initialize() {
   x_.p.setZero();
   x_.v.setZero();
   x_.bg = init.gyro_bias;
-  x_.ba.setZero();
+  x_.ba = init.acc_bias;
   x_.g = init.gravity;
   P_ = Eigen::MatrixXd::Zero(dim_, dim_);
   // The first IMU frame is the world frame: pose known up to round-off; gravity carries roll/pitch.
-  const double sv = o_.init_velocity_sigma, sbg = o_.init_gyro_bias_sigma, sba = o_.init_acc_bias_sigma,
-               sg = o_.init_gravity_sigma;
+  // A moving start (no still interval) leaves velocity, biases and gravity poorly known.
+  const double k = init.moving ? o_.init_moving_prior_scale : 1.0;
+  const double sv = k * o_.init_velocity_sigma, sbg = k * o_.init_gyro_bias_sigma, sba = k * o_.init_acc_bias_sigma,
+               sg = k * o_.init_gravity_sigma;
   for (int i = 0; i < 3; ++i) {
     P_(kRot + i, kRot + i) = 1e-8;
     P_(kPos + i, kPos + i) = 1e-8;
@@ -120,6 +147,27 @@ bool LidarInertialOdometry::initialize() {
   }
   initialized_ = true;
   return true;
+}
+
+bool LidarInertialOdometry::stillBetween(double t0, double t1) const {
+  // IMU samples in [t0, t1] (relative seconds): still by the initialisation's test, and the
+  // bias-corrected rate and the specific force's norm consistent with rest.
+  std::size_t a = imu_cursor_;
+  while (a > 0 && rel(imu_[a].t) > t0) --a;
+  while (a < imu_.size() && rel(imu_[a].t) < t0) ++a;
+  std::size_t b = a;
+  while (b < imu_.size() && rel(imu_[b].t) <= t1) ++b;
+  if (b - a < 5) return false;
+  if (!imuStill(&imu_[a], b - a, acc_scale_, o_)) return false;
+  Vec3 gm = Vec3::Zero(), am = Vec3::Zero();
+  for (std::size_t i = a; i < b; ++i) {
+    gm += imu_[i].gyro;
+    am += imu_[i].acc;
+  }
+  gm /= static_cast<double>(b - a);
+  am = am * (acc_scale_ / static_cast<double>(b - a)) - x_.ba;
+  return (gm - x_.bg).norm() < o_.init_still_gyro_std_rad_s &&
+         std::abs(am.norm() - o_.gravity_m_s2) < o_.init_still_acc_std_m_s2;
 }
 
 void LidarInertialOdometry::propagateTo(double t_target, ScanStats& stats, std::vector<Segment>* segs,
@@ -177,6 +225,8 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   ++report_.scans_in;
   auto skip = [&](ScanStatus s, std::size_t& counter) {
     st.status = s;
+    st.quality = ScanQuality::kLost;  // no pose; not counted in the quality figures
+    st.quality_reasons = kReasonNoUpdate;
     ++counter;
     st.time_ms = elapsedMs(wall0);
     st.cpu_ms = cpuMs() - cpu0;
@@ -197,7 +247,8 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   pts.reserve(scan.points.size() / static_cast<std::size_t>(o_.point_stride) + 1);
   times.reserve(pts.capacity());
   intens.reserve(pts.capacity());
-  const double scan_rel = rel(scan.stamp);
+  // LiDAR times in the IMU clock (a known offset between the clocks).
+  const double scan_rel = rel(scan.stamp) - o_.lidar_time_offset_s;
   double t_min = std::numeric_limits<double>::infinity(), t_max = -t_min;
   const double blind2 = o_.blind_m * o_.blind_m, max_range2 = o_.max_range_m * o_.max_range_m;
   for (std::size_t i = 0; i < scan.points.size(); i += static_cast<std::size_t>(o_.point_stride)) {
@@ -283,25 +334,49 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   lap = std::chrono::steady_clock::now();
 
   const Pose T_prior = x_.T_world_imu();
+  st.stationary = o_.zupt_sigma_m_s > 0 && stillBetween(t_start, t_max);
   if (map_.empty()) {
     st.status = ScanStatus::kMapInit;
+    st.quality_reasons |= kReasonMapInit;
   } else {
     st.status = ScanStatus::kUpdated;
-    update(upd, st);
+    update(upd, st, st.stationary);
     if (st.status == ScanStatus::kUpdated) ++report_.scans_updated;
     if (st.status == ScanStatus::kNoUpdate) ++report_.scans_no_update;
     if (st.degenerate) ++report_.scans_degenerate;
   }
+  assessQuality(st);
 
-  // --- map insertion with the posterior
+  // --- map insertion with the posterior. Map hygiene: a suspect or lost pose would lay down a
+  // displaced copy of the surfaces that later scans then match (a ghost that captures the
+  // estimate); such scans are kept out, up to map_max_skipped_scans in a row.
   st.update_ms = elapsedMs(lap);
   lap = std::chrono::steady_clock::now();
   const Mat3 R_wl = x_.R * x_.R_il;
   const Vec3 t_wl = x_.R * x_.t_il + x_.p;
-  std::vector<Vec3>& upd_world = buf_upd_world_;
-  upd_world.resize(upd.size());
-  for (std::size_t i = 0; i < upd.size(); ++i) upd_world[i] = R_wl * upd[i] + t_wl;
-  map_.insert(upd_world);
+  const bool trusted = st.quality == ScanQuality::kGood || st.quality == ScanQuality::kDegenerate;
+  const bool still_skip = st.stationary && !o_.map_insert_stationary && st.status != ScanStatus::kMapInit;
+  st.map_inserted = !still_skip && (trusted || o_.map_max_skipped_scans == 0 || skipped_inserts_ >= o_.map_max_skipped_scans);
+  if (still_skip) {
+    // A still rig refines the existing map points only (LioOptions::map_insert_stationary), and
+    // only from a well-conditioned update: a degenerate one leaves directions to the IMU, and
+    // averaging would bake their drift into the map.
+    if (st.quality == ScanQuality::kGood) {
+      std::vector<Vec3>& upd_world = buf_upd_world_;
+      upd_world.resize(upd.size());
+      for (std::size_t i = 0; i < upd.size(); ++i) upd_world[i] = R_wl * upd[i] + t_wl;
+      map_.refine(upd_world);
+    }
+  } else if (st.map_inserted) {
+    skipped_inserts_ = 0;
+    std::vector<Vec3>& upd_world = buf_upd_world_;
+    upd_world.resize(upd.size());
+    for (std::size_t i = 0; i < upd.size(); ++i) upd_world[i] = R_wl * upd[i] + t_wl;
+    map_.insert(upd_world);
+  } else {
+    ++skipped_inserts_;
+    ++report_.scans_not_inserted;
+  }
   // Local-map window: drop cells far from the LiDAR once it moved local_map_update_m (bounded memory).
   if (o_.local_map_radius_m > 0 && (!have_window_ || (t_wl - window_center_).norm() >= o_.local_map_update_m)) {
     report_.local_map_evictions += map_.removeFarther(t_wl, o_.local_map_radius_m);
@@ -343,10 +418,87 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   st.cpu_ms = cpuMs() - cpu0;
   report_.total_time_s += st.time_ms * 1e-3;
   report_.total_cpu_s += st.cpu_ms * 1e-3;
+  recordQuality(st);
+  last_quality_bad_ = st.quality != ScanQuality::kGood;
   return out;
 }
 
-void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st) {
+void LidarInertialOdometry::assessQuality(ScanStats& st) const {
+  unsigned r = st.quality_reasons;
+  ScanQuality q = ScanQuality::kGood;
+  auto worse = [&q](ScanQuality w) { q = std::max(q, w); };
+  if (st.imu_gap) r |= kReasonImuGap;  // informational: the pose crossed a gap
+  if (st.status == ScanStatus::kMapInit) {
+    st.quality = q;
+    st.quality_reasons = r;
+    return;
+  }
+  st.matched_fraction =
+      st.update_points ? static_cast<double>(st.matched_points) / static_cast<double>(st.update_points) : 0.0;
+  if (st.status == ScanStatus::kNoUpdate) {
+    r |= kReasonNoUpdate;
+    worse(ScanQuality::kLost);
+  }
+  if (st.degenerate_dims > 0 || st.degenerate) {
+    r |= kReasonDegenerate;
+    worse(ScanQuality::kDegenerate);
+  }
+  if (st.matched_fraction < o_.quality_lost_matched_fraction) {
+    r |= kReasonFewMatches;
+    worse(ScanQuality::kLost);
+  } else if (st.matched_fraction < o_.quality_min_matched_fraction) {
+    r |= kReasonFewMatches;
+    worse(ScanQuality::kSuspect);
+  }
+  if (st.status == ScanStatus::kUpdated) {
+    if (st.residual_rms_m > o_.quality_max_residual_rms_m) {
+      r |= kReasonHighResidual;
+      worse(ScanQuality::kSuspect);
+    }
+    if (st.correction_mahalanobis > o_.quality_lost_correction_mahal) {
+      r |= kReasonLargeCorrection;
+      worse(ScanQuality::kLost);
+    } else if (st.correction_mahalanobis > o_.quality_max_correction_mahal) {
+      r |= kReasonLargeCorrection;
+      worse(ScanQuality::kSuspect);
+    }
+    if (!st.converged && q >= ScanQuality::kSuspect) r |= kReasonNotConverged;
+  }
+  st.quality = q;
+  st.quality_reasons = r;
+}
+
+void LidarInertialOdometry::recordQuality(const ScanStats& st) {
+  switch (st.quality) {
+    case ScanQuality::kGood: ++report_.scans_good; return;
+    case ScanQuality::kDegenerate: ++report_.scans_quality_degenerate; break;
+    case ScanQuality::kSuspect: ++report_.scans_suspect; break;
+    case ScanQuality::kLost: ++report_.scans_lost; break;
+  }
+  // Consecutive non-good scans (no good pose between them) form one stretch.
+  const double t_abs = toSeconds(st.end_time), t_rel = toSeconds(st.end_time - t_origin_);
+  auto& iv = report_.bad_intervals;
+  if (!iv.empty() && last_quality_bad_) {
+    QualityInterval& b = iv.back();
+    b.t_end_s = t_abs;
+    b.rel_end_s = t_rel;
+    b.last_scan = st.index;
+    ++b.scans;
+    b.worst = std::max(b.worst, st.quality);
+    b.reasons |= st.quality_reasons;
+  } else {
+    QualityInterval b;
+    b.t_begin_s = b.t_end_s = t_abs;
+    b.rel_begin_s = b.rel_end_s = t_rel;
+    b.first_scan = b.last_scan = st.index;
+    b.scans = 1;
+    b.worst = st.quality;
+    b.reasons = st.quality_reasons;
+    iv.push_back(b);
+  }
+}
+
+void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st, bool zupt) {
   const int N = dim_;
   const std::size_t n = pts.size();
   const NavState x_prior = x_;
@@ -366,6 +518,7 @@ void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st) 
   Mat3 Mn = Mat3::Zero();
   std::size_t matched = 0;
   const int hcols = o_.estimate_extrinsic ? 12 : 6;
+  int degenerate_dims = 0;
 
   for (int it = 0; it < o_.max_iterations; ++it) {
     const Mat3 R_wl = xk.R * xk.R_il;
@@ -381,7 +534,8 @@ void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st) 
           map_.knn(pw, o_.knn, o_.plane_max_neighbor_m, nb);
           has_plane[i] = 0;
           if (static_cast<int>(nb.size()) < o_.knn) continue;
-          auto pl = fitPlane(nb, o_.plane_threshold_m, o_.plane_min_spread_m);
+          auto pl = fitPlane(nb, o_.plane_threshold_m, o_.plane_min_spread_m, o_.plane_max_curvature,
+                             o_.plane_anchor_neighbors);
           if (!pl) continue;
           planes[i] = *pl;
           has_plane[i] = 1;
@@ -445,6 +599,33 @@ void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st) 
     M6 /= static_cast<double>(matched);
     Mn /= static_cast<double>(matched);
 
+    // Degeneracy-aware update (Zhang, Kaess & Singh 2016, "On degeneracy of optimization-based
+    // state estimation problems", solution remapping; in information form as the projected
+    // factors of Hinduja et al. 2019): eigen-directions of the normalised pose information with
+    // eigenvalue < degeneracy_min_eig get no LiDAR information; the IMU prior carries them. With
+    // delta = S delta_s and Q_s = V_ok V_ok^T (scaled space), the LiDAR term becomes
+    // Q^T HtH Q and Q^T Htz with Q = S Q_s S^-1, i.e. S^-1 V_ok L_ok V_ok^T S^-1 and S^-1 Q_s S Htz.
+    degenerate_dims = 0;
+    if (o_.degeneracy_projection) {
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(M6);
+      Eigen::Matrix<double, 6, 6> Qs = Eigen::Matrix<double, 6, 6>::Zero();
+      for (int k = 0; k < 6; ++k) {
+        if (es.eigenvalues()(k) < o_.degeneracy_min_eig) {
+          ++degenerate_dims;
+          continue;
+        }
+        Qs.noalias() += es.eigenvectors().col(k) * es.eigenvectors().col(k).transpose();
+      }
+      if (degenerate_dims > 0) {
+        const Eigen::Matrix<double, 6, 6> Q6 =
+            scale.cwiseInverse().asDiagonal() * Qs * scale.asDiagonal();  // S^-1 Qs S = Q^T
+        Eigen::Matrix<double, 12, 12> Qt = Eigen::Matrix<double, 12, 12>::Identity();
+        Qt.topLeftCorner<6, 6>() = Q6;
+        HtH = Qt * HtH * Qt.transpose();
+        Htz = Qt * Htz;
+      }
+    }
+
     // Iterated update (FAST-LIO eq. 18), written as the Gauss-Newton step of the MAP cost:
     // (H^T H / s^2 + J^T P^-1 J) dx = -(H^T z / s^2 + J^T P^-1 (x_k [-] x_prior)).
     const Eigen::VectorXd dx0 = xk.boxminus(x_prior, N);
@@ -460,6 +641,14 @@ void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st) 
       b(col(r)) += Htz(r) / sigma2;
       for (int c = 0; c < hcols; ++c) A(col(r), col(c)) += HtH(r, c) / sigma2;
     }
+    // Zero-velocity pseudo-measurement while the IMU is still (z = v, H = I on the velocity).
+    if (zupt) {
+      const double w = 1.0 / (o_.zupt_sigma_m_s * o_.zupt_sigma_m_s);
+      for (int i = 0; i < 3; ++i) {
+        A(kVel + i, kVel + i) += w;
+        b(kVel + i) += w * xk.v(i);
+      }
+    }
     const Eigen::VectorXd dx = -A.ldlt().solve(b);
     xk = xk.boxplus(dx);
     xk.g = xk.g.normalized() * o_.gravity_m_s2;
@@ -469,6 +658,16 @@ void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st) 
       st.converged = true;
       break;
     }
+  }
+
+  // Correction against the IMU prediction, in the prior's pose metric (6 dof).
+  {
+    const Eigen::VectorXd d = xk.boxminus(x_prior, N);
+    Eigen::Matrix<double, 6, 1> d6;
+    d6 << d.segment<3>(kRot), d.segment<3>(kPos);
+    const Eigen::Matrix<double, 6, 6> P6 = P_.topLeftCorner<6, 6>();
+    const double m2 = d6.dot(P6.ldlt().solve(d6));
+    st.correction_mahalanobis = std::sqrt(std::max(0.0, m2));
   }
 
   // Posterior: P = (I - K H) P = A^-1.
@@ -493,6 +692,7 @@ void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st) 
   for (int i = 0; i < 6; ++i) st.info_eigenvalues[static_cast<std::size_t>(i)] = es6.eigenvalues()(i);
   for (int i = 0; i < 3; ++i) st.normal_eigenvalues[static_cast<std::size_t>(i)] = es3.eigenvalues()(i);
   st.degenerate = es6.eigenvalues()(0) < o_.degeneracy_min_eig;
+  st.degenerate_dims = degenerate_dims;
 }
 
 void addRunWarnings(RunReport& r) {
@@ -505,7 +705,29 @@ void addRunWarnings(RunReport& r) {
     r.warnings.push_back(std::to_string(r.imu_gaps) + " IMU gap(s), longest " +
                                   std::to_string(r.max_imu_gap_s) + " s, bridged with bounded steps");
   if (r.scans_degenerate)
-    r.warnings.push_back(std::to_string(r.scans_degenerate) + " ill-conditioned update(s)");
+    r.warnings.push_back(std::to_string(r.scans_degenerate) +
+                         " ill-conditioned update(s) (weak directions carried by the IMU)");
+  if (r.scans_suspect || r.scans_lost) {
+    // The stretches that were suspect or lost, with their times (s since the first IMU sample).
+    std::string list;
+    std::size_t shown = 0, bad = 0;
+    for (const auto& b : r.bad_intervals) {
+      if (b.worst < ScanQuality::kSuspect) continue;
+      ++bad;
+      if (shown == 8) continue;
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "%s%.2f-%.2f s %s (%zu scans: %s)", shown ? "; " : "", b.rel_begin_s,
+                    b.rel_end_s, toString(b.worst), b.scans, qualityReasonsString(b.reasons).c_str());
+      list += buf;
+      ++shown;
+    }
+    if (bad > shown) list += "; and " + std::to_string(bad - shown) + " more";
+    r.warnings.push_back("odometry quality: " + std::to_string(r.scans_suspect) + " suspect and " +
+                         std::to_string(r.scans_lost) + " lost scan(s) in " + std::to_string(bad) +
+                         " stretch(es): " + list);
+  }
+  if (r.scans_not_inserted)
+    r.warnings.push_back(std::to_string(r.scans_not_inserted) + " scan(s) kept out of the map (suspect or lost pose)");
   if (r.scans_no_update)
     r.warnings.push_back(std::to_string(r.scans_no_update) + " scan(s) with too few matches (IMU only)");
 }

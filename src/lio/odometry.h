@@ -33,6 +33,30 @@ enum class ScanStatus {
 };
 const char* toString(ScanStatus s);
 
+/// How far a scan's pose can be trusted (written per scan into scans.csv/json and summarised in
+/// RunReport). Thresholds: LioOptions quality_* (docs/odometry.md, "Quality flags").
+enum class ScanQuality {
+  kGood,        ///< well-conditioned update, residuals and correction as expected
+  kDegenerate,  ///< some directions were not observed by the LiDAR: the IMU carried them
+  kSuspect,     ///< high residual, few matches or a correction far outside the IMU prediction
+  kLost,        ///< no LiDAR constraint (IMU only) or a correction that contradicts the IMU grossly
+};
+const char* toString(ScanQuality q);
+
+/// Why a scan is not kGood (bit mask in ScanStats::quality_reasons).
+enum QualityReason : unsigned {
+  kReasonDegenerate = 1u << 0,        ///< weak direction(s) in the LiDAR information (projected out)
+  kReasonFewMatches = 1u << 1,        ///< matched fraction < quality_min_matched_fraction
+  kReasonHighResidual = 1u << 2,      ///< residual RMS > quality_max_residual_rms_m
+  kReasonLargeCorrection = 1u << 3,   ///< Mahalanobis correction > quality_max_correction_mahal
+  kReasonNoUpdate = 1u << 4,          ///< too few residuals: IMU only
+  kReasonNotConverged = 1u << 5,      ///< iterations exhausted (only counts together with another reason)
+  kReasonImuGap = 1u << 6,            ///< an IMU gap was bridged in this scan
+  kReasonMapInit = 1u << 7,           ///< first scan: the map was started from it (informational)
+};
+/// "degenerate|few_matches|..." (empty for 0).
+std::string qualityReasonsString(unsigned mask);
+
 /// Per-scan statistics (written as CSV/JSON by writeScanStats).
 struct ScanStats {
   std::size_t index = 0;       ///< scan index in the input
@@ -59,6 +83,14 @@ struct ScanStats {
   double max_imu_step_s = 0;      ///< [s]
   bool has_point_times = true;    ///< false: no per-point time, no motion compensation
   std::size_t map_points = 0;     ///< map size after insertion
+  // --- quality (LioOptions quality_*, degeneracy_*)
+  ScanQuality quality = ScanQuality::kGood;
+  unsigned quality_reasons = 0;        ///< QualityReason bits
+  int degenerate_dims = 0;             ///< pose directions projected out of the LiDAR update (0-6)
+  double matched_fraction = 0;         ///< matched / update points
+  double correction_mahalanobis = 0;   ///< sqrt(d^T P_prior^-1 d), d = posterior [-] prior (pose block)
+  bool stationary = false;             ///< IMU still over the scan: zero-velocity update applied
+  bool map_inserted = false;           ///< the scan's points went into the map
 };
 
 /// Undistorted points of one scan in the world frame (for the dense map).
@@ -82,6 +114,16 @@ struct ScanOutput {
   DensePoints dense;
 };
 
+/// A stretch of consecutive scans that were not kGood (RunReport::bad_intervals).
+struct QualityInterval {
+  double t_begin_s = 0, t_end_s = 0;  ///< [s] scan end times of the first and last scan (recording clock)
+  double rel_begin_s = 0, rel_end_s = 0;  ///< [s] the same, since the first IMU sample
+  std::size_t first_scan = 0, last_scan = 0;  ///< scan indices
+  std::size_t scans = 0;              ///< scans in the stretch
+  ScanQuality worst = ScanQuality::kDegenerate;
+  unsigned reasons = 0;               ///< union of the scans' QualityReason bits
+};
+
 /// Counts and warnings over a whole run.
 struct RunReport {
   ImuInitResult init;
@@ -94,6 +136,9 @@ struct RunReport {
   std::size_t skipped_outside_trajectory = 0;  ///< handed-in trajectory: scans ending outside it
   std::size_t points_outside_trajectory = 0;   ///< handed-in trajectory: points dropped
   std::size_t local_map_evictions = 0;         ///< map points dropped by the local-map window
+  std::size_t scans_good = 0, scans_quality_degenerate = 0, scans_suspect = 0, scans_lost = 0;  ///< by ScanQuality
+  std::size_t scans_not_inserted = 0;   ///< scans kept out of the map (quality, map hygiene)
+  std::vector<QualityInterval> bad_intervals;  ///< stretches of non-kGood scans, in time order
   std::vector<std::string> warnings;
   double total_time_s = 0;       ///< [s] processing wall time
   double total_cpu_s = 0;        ///< [s] process CPU time (all threads)
@@ -125,9 +170,12 @@ class LidarInertialOdometry {
     Vec3 p, v, a_world, w;
   };
   bool initialize();
+  bool stillBetween(double t0, double t1) const;  // IMU at rest over [t0, t1] [s, relative]
+  void assessQuality(ScanStats& st) const;
+  void recordQuality(const ScanStats& st);
   void propagateTo(double t, ScanStats& stats, std::vector<Segment>* segs,
                    std::vector<std::pair<double, Pose>>* poses);
-  void update(const std::vector<Vec3>& pts_lidar, ScanStats& stats);
+  void update(const std::vector<Vec3>& pts_lidar, ScanStats& stats, bool zupt);
   double rel(TimeNs t) const { return toSeconds(t - t_origin_); }
 
   LioOptions o_;
@@ -147,6 +195,8 @@ class LidarInertialOdometry {
   RunReport report_;
   bool have_prev_scan_ = false;
   double prev_end_ = 0;
+  int skipped_inserts_ = 0;    // consecutive scans kept out of the map
+  bool last_quality_bad_ = false;  // the previous scan with a pose was not kGood
   bool have_window_ = false;
   Vec3 window_center_ = Vec3::Zero();  // LiDAR position at the last local-map eviction
   // Scratch reused across scans (capacity kept): range-filtered points, their times and

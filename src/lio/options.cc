@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <stdexcept>
 
 namespace crackscan::lio {
@@ -14,14 +15,18 @@ void require(bool ok, const char* field, const char* what) {
 // One list of the fields so the YAML reader cannot miss one.
 #define CRACKSCAN_LIO_FIELDS(X)                                                              \
   X(blind_m) X(max_range_m) X(point_stride) X(scan_voxel_m) X(max_update_points)           \
-  X(map_voxel_m) X(map_cell_m) X(map_voxel_average) X(local_map_radius_m) X(local_map_update_m) X(knn) X(plane_threshold_m) X(plane_max_neighbor_m) X(plane_min_spread_m)         \
+  X(map_voxel_m) X(map_cell_m) X(map_voxel_average) X(local_map_radius_m) X(local_map_update_m) X(knn) X(plane_threshold_m) X(plane_max_neighbor_m) X(plane_min_spread_m) X(plane_max_curvature) X(plane_anchor_neighbors) \
   X(residual_gate_factor) X(max_residual_m) X(point_sigma_m) X(max_iterations)             \
   X(converge_rot_deg) X(converge_trans_m) X(research_trans_m) X(min_points_update)         \
-  X(gyro_noise) X(acc_noise) X(gyro_bias_walk) X(acc_bias_walk) X(init_duration_s)         \
+  X(gyro_noise) X(acc_noise) X(gyro_bias_walk) X(acc_bias_walk) X(init_duration_s) X(init_max_duration_s) \
+  X(init_window_s) X(init_still_gyro_std_rad_s) X(init_still_acc_std_m_s2) X(init_moving_prior_scale) \
   X(init_min_samples) X(gravity_m_s2) X(normalize_acc) X(detect_acc_in_g)                  \
   X(init_static_gyro_rad_s) X(init_velocity_sigma) X(init_gyro_bias_sigma)                 \
   X(init_acc_bias_sigma) X(init_gravity_sigma) X(imu_gap_s) X(max_step_s)                  \
-  X(degeneracy_min_eig) X(estimate_extrinsic) X(extrinsic_rot_sigma_deg)                   \
+  X(degeneracy_min_eig) X(degeneracy_projection) X(zupt_sigma_m_s) X(lidar_time_offset_s) \
+  X(quality_max_residual_rms_m) X(quality_min_matched_fraction) X(quality_lost_matched_fraction)   \
+  X(quality_max_correction_mahal) X(quality_lost_correction_mahal) X(map_max_skipped_scans) X(map_insert_stationary) \
+  X(estimate_extrinsic) X(extrinsic_rot_sigma_deg)                   \
   X(extrinsic_trans_sigma_m) X(keep_dense_points) X(dense_stride)
 
 }  // namespace
@@ -43,6 +48,9 @@ void LioOptions::Check() const {
   require(plane_threshold_m > 0, "plane_threshold_m", "must be > 0 [m]");
   require(plane_max_neighbor_m > 0, "plane_max_neighbor_m", "must be > 0 [m]");
   require(plane_min_spread_m >= 0, "plane_min_spread_m", "must be >= 0 [m]");
+  require(plane_max_curvature >= 0, "plane_max_curvature", "must be >= 0 (0 = off)");
+  require(plane_anchor_neighbors >= 0 && plane_anchor_neighbors < knn, "plane_anchor_neighbors",
+          "must be in [0, knn) (0 = all neighbours)");
   require(residual_gate_factor > 0, "residual_gate_factor", "must be > 0");
   require(max_residual_m > 0, "max_residual_m", "must be > 0 [m]");
   require(point_sigma_m > 0, "point_sigma_m", "must be > 0 [m]");
@@ -57,6 +65,11 @@ void LioOptions::Check() const {
   require(acc_bias_walk >= 0, "acc_bias_walk", "must be >= 0");
   require(init_duration_s > 0, "init_duration_s", "must be > 0 [s]");
   require(init_min_samples >= 1, "init_min_samples", "must be >= 1");
+  require(init_max_duration_s >= init_duration_s, "init_max_duration_s", "must be >= init_duration_s [s]");
+  require(init_window_s > 0 && init_window_s <= init_duration_s, "init_window_s", "must be in (0, init_duration_s] [s]");
+  require(init_still_gyro_std_rad_s > 0, "init_still_gyro_std_rad_s", "must be > 0 [rad/s]");
+  require(init_still_acc_std_m_s2 > 0, "init_still_acc_std_m_s2", "must be > 0 [m/s^2]");
+  require(init_moving_prior_scale >= 1, "init_moving_prior_scale", "must be >= 1");
   require(gravity_m_s2 > 1 && gravity_m_s2 < 20, "gravity_m_s2", "must be in (1, 20) [m/s^2]");
   require(init_static_gyro_rad_s > 0, "init_static_gyro_rad_s", "must be > 0 [rad/s]");
   require(init_velocity_sigma > 0, "init_velocity_sigma", "must be > 0 [m/s]");
@@ -66,6 +79,15 @@ void LioOptions::Check() const {
   require(imu_gap_s > 0, "imu_gap_s", "must be > 0 [s]");
   require(max_step_s > 0 && max_step_s <= imu_gap_s, "max_step_s", "must be in (0, imu_gap_s] [s]");
   require(degeneracy_min_eig >= 0, "degeneracy_min_eig", "must be >= 0");
+  require(zupt_sigma_m_s >= 0, "zupt_sigma_m_s", "must be >= 0 [m/s] (0 = off)");
+  require(std::abs(lidar_time_offset_s) < 1.0, "lidar_time_offset_s", "must be in (-1, 1) [s]");
+  require(quality_max_residual_rms_m > 0, "quality_max_residual_rms_m", "must be > 0 [m]");
+  require(quality_lost_matched_fraction >= 0 && quality_lost_matched_fraction <= quality_min_matched_fraction &&
+              quality_min_matched_fraction <= 1,
+          "quality_min_matched_fraction", "must satisfy 0 <= quality_lost_matched_fraction <= quality_min_matched_fraction <= 1");
+  require(quality_max_correction_mahal > 0 && quality_lost_correction_mahal >= quality_max_correction_mahal,
+          "quality_max_correction_mahal", "must be > 0 and <= quality_lost_correction_mahal");
+  require(map_max_skipped_scans >= 0, "map_max_skipped_scans", "must be >= 0 (0 = always insert)");
   require(extrinsic_rot_sigma_deg > 0, "extrinsic_rot_sigma_deg", "must be > 0 [deg]");
   require(extrinsic_trans_sigma_m > 0, "extrinsic_trans_sigma_m", "must be > 0 [m]");
   require(dense_stride >= 1, "dense_stride", "must be >= 1");

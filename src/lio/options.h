@@ -25,6 +25,14 @@ struct LioOptions {
   double plane_threshold_m = 0.03;      ///< [m] every neighbour within this of the fitted plane
   double plane_max_neighbor_m = 0.15;   ///< [m] neighbours farther from the point are not used
   double plane_min_spread_m = 0.005;    ///< [m] neighbours must span 2D (std along 2nd axis): rejects single-ring lines
+  /// RMS distance of the neighbours to their plane over their spread (std along the 2nd axis) above
+  /// which the neighbourhood is curved, not planar (0 = off). A cylinder of radius r sampled over a
+  /// half-width a gives about 0.26 a / r (a = 7 cm on a 0.3 m pier: 0.06); see plane.h.
+  double plane_max_curvature = 0.0;
+  /// The plane's offset passes through the mean of this many nearest neighbours instead of all
+  /// knn (0 = all, FAST-LIO): removes most of the curvature bias of the residual on close curved
+  /// members (plane.h). Must be < knn.
+  int plane_anchor_neighbors = 3;
   double residual_gate_factor = 1.0 / 9.0;  ///< [sqrt(m)] keep |r| <= factor*sqrt(range) (FAST-LIO's 1-0.9|r|/sqrt(range) > 0.9)
   double max_residual_m = 0.1;          ///< [m] absolute residual gate
   double point_sigma_m = 0.01;          ///< [m] 1-sigma point-to-plane noise (plane fit + range)
@@ -41,7 +49,18 @@ struct LioOptions {
   double acc_bias_walk = 1e-3;    ///< [m/s^3/sqrt(Hz)]
 
   // --- initialisation from the static start
-  double init_duration_s = 0.5;   ///< [s] of IMU data averaged (rig must be at rest)
+  /// [s] shortest still interval accepted for the initialisation; the filter initialises at its
+  /// first scan once the IMU covers this much (a shorter still start is a moving start).
+  double init_duration_s = 0.5;
+  /// [s] the still interval is searched in the first init_max_duration_s of the IMU data at hand
+  /// when the filter initialises (sliding windows of init_window_s); all of it is averaged.
+  double init_max_duration_s = 5.0;
+  double init_window_s = 0.2;            ///< [s] sliding window of the still detection
+  double init_still_gyro_std_rad_s = 0.005; ///< [rad/s] window gyro std (per axis, RMS) below which the rig is still (about 2x the white noise per sample: paper rig 0.0024)
+  double init_still_acc_std_m_s2 = 0.05; ///< [m/s^2] window acc std (per axis, RMS) below which the rig is still (paper rig noise 0.028)
+  /// Without a still interval of init_duration_s at the start (moving start): initialise from the
+  /// first init_duration_s anyway with the priors multiplied by this (and a warning).
+  double init_moving_prior_scale = 10.0;
   int init_min_samples = 10;      ///< fewer samples in the window: error
   double gravity_m_s2 = 9.81;     ///< [m/s^2] gravity magnitude
   bool normalize_acc = true;      ///< scale accelerations so the static mean equals gravity_m_s2 (FAST-LIO)
@@ -56,6 +75,36 @@ struct LioOptions {
   double imu_gap_s = 0.05;        ///< [s] a larger IMU step is reported as a gap
   double max_step_s = 0.01;       ///< [s] propagation sub-step bound across gaps
   double degeneracy_min_eig = 0.005; ///< normalised J^T J eigenvalue below which an update is flagged ill-conditioned (a room: ~0.015; one plane: ~0)
+  /// Degeneracy-aware update: the LiDAR information is kept only in the eigen-directions of the
+  /// normalised pose information with eigenvalue >= degeneracy_min_eig; the IMU prior carries the
+  /// others (solution remapping, Zhang et al. 2016, in information form as Hinduja et al. 2019).
+  bool degeneracy_projection = true;
+  /// Zero-velocity update while the IMU is still over a whole scan (the still test of the
+  /// initialisation on the scan's samples): v = 0 with this 1-sigma [m/s] (0 = off).
+  double zupt_sigma_m_s = 0.002;
+  /// [s] LiDAR clock minus IMU clock, subtracted from every LiDAR time (a known offset).
+  double lidar_time_offset_s = 0.0;
+
+  // --- quality flags (ScanQuality) and map hygiene
+  double quality_max_residual_rms_m = 0.02;   ///< [m] larger residual RMS after the update: suspect
+  double quality_min_matched_fraction = 0.1;  ///< fewer matched / update points: suspect
+  double quality_lost_matched_fraction = 0.02;///< fewer: lost
+  double quality_max_correction_mahal = 6.0;  ///< correction sqrt(d^T P^-1 d) vs the IMU prediction above: suspect
+  double quality_lost_correction_mahal = 30.0;///< above: lost
+  /// Only kGood and kDegenerate scans go into the map, so that a bad pose cannot lay down a
+  /// ghost copy that then captures the estimate; after this many scans in a row kept out the
+  /// next one is inserted anyway (the map must follow the rig; 0 = always insert).
+  int map_max_skipped_scans = 10;
+  /// Scans taken while the rig is still (ZUPT scans) only refine the map: their points are
+  /// averaged into the voxels that exist, no voxel is added, and only from kGood updates (a
+  /// degenerate one would bake the IMU drift of its weak directions into the map). A still
+  /// spinning LiDAR fires the same beams again; new voxels (noise across voxel borders) only
+  /// densify the map along its rings until the k nearest neighbours lie on one ring (a line,
+  /// rejected): on the pier the matches fell from 14 % to 7 % of the update points over the static
+  /// start, and the yard scene ended 17 mm off. Averaging, though, lowers the noise of the far
+  /// rings the walkway leans on (8 s walkway 1.5 mm raw ATE instead of 5.1 mm without it).
+  /// true: insert them like any scan.
+  bool map_insert_stationary = false;
 
   // --- extrinsic (LiDAR-IMU) estimation, off by default
   bool estimate_extrinsic = false;

@@ -17,7 +17,8 @@ void writeScanStatsCsv(const std::string& path, const std::vector<ScanStats>& sc
     os << "index,stamp_s,end_time_s,status,raw_points,range_points,update_points,matched_points,iterations,"
           "converged,residual_rms_m,time_ms,cpu_ms,eig0,eig1,eig2,eig3,eig4,eig5,normal_eig0,normal_eig1,"
           "normal_eig2,degenerate,imu_samples,imu_gap,max_imu_step_s,has_point_times,map_points,prep_ms,"
-          "downsample_ms,update_ms,insert_ms,dense_ms\n";
+          "downsample_ms,update_ms,insert_ms,dense_ms,quality,quality_reasons,degenerate_dims,matched_fraction,"
+          "correction_mahalanobis,stationary,map_inserted\n";
     os << std::setprecision(12);
     for (const auto& s : scans) {
       os << s.index << ',' << toSeconds(s.stamp) << ',' << toSeconds(s.end_time) << ',' << toString(s.status) << ','
@@ -28,7 +29,9 @@ void writeScanStatsCsv(const std::string& path, const std::vector<ScanStats>& sc
       for (double e : s.normal_eigenvalues) os << ',' << e;
       os << ',' << int(s.degenerate) << ',' << s.imu_samples << ',' << int(s.imu_gap) << ',' << s.max_imu_step_s
          << ',' << int(s.has_point_times) << ',' << s.map_points << ',' << s.prep_ms << ',' << s.downsample_ms
-         << ',' << s.update_ms << ',' << s.insert_ms << ',' << s.dense_ms << '\n';
+         << ',' << s.update_ms << ',' << s.insert_ms << ',' << s.dense_ms << ',' << toString(s.quality) << ','
+         << qualityReasonsString(s.quality_reasons) << ',' << s.degenerate_dims << ',' << s.matched_fraction << ','
+         << s.correction_mahalanobis << ',' << int(s.stationary) << ',' << int(s.map_inserted) << '\n';
     }
   });
 }
@@ -56,7 +59,37 @@ nlohmann::json toJson(const ScanStats& s) {
           {"imu_gap", s.imu_gap},
           {"max_imu_step_s", s.max_imu_step_s},
           {"has_point_times", s.has_point_times},
-          {"map_points", s.map_points}};
+          {"map_points", s.map_points},
+          {"quality", toString(s.quality)},
+          {"quality_reasons", qualityReasonsString(s.quality_reasons)},
+          {"degenerate_dims", s.degenerate_dims},
+          {"matched_fraction", s.matched_fraction},
+          {"correction_mahalanobis", s.correction_mahalanobis},
+          {"stationary", s.stationary},
+          {"map_inserted", s.map_inserted}};
+}
+
+nlohmann::json qualityJson(const RunReport& r) {
+  nlohmann::json iv = nlohmann::json::array();
+  for (const auto& b : r.bad_intervals)
+    iv.push_back({{"t_begin_s", b.t_begin_s},
+                  {"t_end_s", b.t_end_s},
+                  {"rel_begin_s", b.rel_begin_s},
+                  {"rel_end_s", b.rel_end_s},
+                  {"first_scan", b.first_scan},
+                  {"last_scan", b.last_scan},
+                  {"scans", b.scans},
+                  {"worst", toString(b.worst)},
+                  {"reasons", qualityReasonsString(b.reasons)}});
+  const bool ok = r.scans_suspect == 0 && r.scans_lost == 0 && r.scans_no_update == 0;
+  return {{"ok", ok},
+          {"scans", {{"good", r.scans_good},
+                     {"degenerate", r.scans_quality_degenerate},
+                     {"suspect", r.scans_suspect},
+                     {"lost", r.scans_lost}}},
+          {"scans_not_inserted", r.scans_not_inserted},
+          {"init", {{"still_s", r.init.still_s}, {"used_s", r.init.used_s}, {"moving", r.init.moving}}},
+          {"bad_intervals", iv}};
 }
 
 nlohmann::json toJson(const RunReport& r) {
@@ -71,7 +104,11 @@ nlohmann::json toJson(const RunReport& r) {
             {"gravity", {i.gravity.x(), i.gravity.y(), i.gravity.z()}},
             {"gyro_bias", {i.gyro_bias.x(), i.gyro_bias.y(), i.gyro_bias.z()}},
             {"gyro_std", i.gyro_std},
-            {"acc_std", i.acc_std}}},
+            {"acc_std", i.acc_std},
+            {"acc_bias", {i.acc_bias.x(), i.acc_bias.y(), i.acc_bias.z()}},
+            {"still_s", i.still_s},
+            {"motion_detected", i.motion_detected},
+            {"used_s", i.used_s}}},
           {"scans_in", r.scans_in},
           {"scans_updated", r.scans_updated},
           {"scans_degenerate", r.scans_degenerate},
@@ -87,6 +124,7 @@ nlohmann::json toJson(const RunReport& r) {
           {"skipped_outside_trajectory", r.skipped_outside_trajectory},
           {"points_outside_trajectory", r.points_outside_trajectory},
           {"local_map_evictions", r.local_map_evictions},
+          {"quality", qualityJson(r)},
           {"warnings", r.warnings},
           {"total_time_s", r.total_time_s},
           {"total_cpu_s", r.total_cpu_s},

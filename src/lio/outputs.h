@@ -17,6 +17,13 @@ void writeScanStatsCsv(const std::string& path, const std::vector<ScanStats>& sc
 /// Summary + per-scan statistics as JSON.
 nlohmann::json toJson(const ScanStats& s);
 nlohmann::json toJson(const RunReport& r);
+/// The run's odometry quality, machine-readable (for timings.json / the pipeline manifest):
+/// {"ok": no suspect/lost/IMU-only scan, "scans": {"good", "degenerate", "suspect", "lost"},
+///  "scans_not_inserted", "init": {"still_s", "used_s", "moving"},
+///  "bad_intervals": [{"t_begin_s", "t_end_s" (recording clock), "rel_begin_s", "rel_end_s" (since
+///  the first IMU sample), "first_scan", "last_scan", "scans", "worst", "reasons"}]}.
+/// Also inside toJson(RunReport) as "quality".
+nlohmann::json qualityJson(const RunReport& r);
 void writeScanStatsJson(const std::string& path, const OdometryResult& result);
 
 /// The dense map as an io::PointCloud: xyz (world), intensity (float32), time (float64, absolute

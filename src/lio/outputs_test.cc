@@ -122,5 +122,55 @@ TEST(Outputs, StreamedDenseMapReadsBackLikeTheInMemoryOne) {
   fs::remove_all(dir);
 }
 
+// The machine-readable quality summary for the pipeline (timings.json) and the per-scan columns.
+TEST(Outputs, QualityJsonAndScanColumns) {
+  RunReport r;
+  r.scans_good = 10;
+  r.scans_suspect = 2;
+  r.init.still_s = 1.9;
+  QualityInterval b;
+  b.t_begin_s = 100.5;
+  b.t_end_s = 100.7;
+  b.rel_begin_s = 3.5;
+  b.rel_end_s = 3.7;
+  b.first_scan = 35;
+  b.last_scan = 37;
+  b.scans = 3;
+  b.worst = ScanQuality::kSuspect;
+  b.reasons = kReasonHighResidual | kReasonLargeCorrection;
+  r.bad_intervals.push_back(b);
+  const nlohmann::json j = qualityJson(r);
+  EXPECT_FALSE(j["ok"].get<bool>());
+  EXPECT_EQ(j["scans"]["suspect"].get<int>(), 2);
+  EXPECT_DOUBLE_EQ(j["init"]["still_s"].get<double>(), 1.9);
+  ASSERT_EQ(j["bad_intervals"].size(), 1u);
+  EXPECT_EQ(j["bad_intervals"][0]["worst"].get<std::string>(), "suspect");
+  EXPECT_EQ(j["bad_intervals"][0]["reasons"].get<std::string>(), "high_residual|large_correction");
+  EXPECT_DOUBLE_EQ(j["bad_intervals"][0]["rel_begin_s"].get<double>(), 3.5);
+  EXPECT_TRUE(toJson(r).contains("quality"));
+  addRunWarnings(r);
+  bool listed = false;
+  for (const auto& w : r.warnings) listed |= w.find("3.50-3.70 s suspect (3 scans: high_residual|large_correction)") != std::string::npos;
+  EXPECT_TRUE(listed);
+  ScanStats st;
+  st.quality = ScanQuality::kDegenerate;
+  st.quality_reasons = kReasonDegenerate;
+  st.degenerate_dims = 1;
+  const nlohmann::json js = toJson(st);
+  EXPECT_EQ(js["quality"].get<std::string>(), "degenerate");
+  EXPECT_EQ(js["degenerate_dims"].get<int>(), 1);
+  char tmpl[] = "/tmp/lio_quality_XXXXXX";
+  ASSERT_NE(mkdtemp(tmpl), nullptr);
+  const std::string csv = std::string(tmpl) + "/scans.csv";
+  writeScanStatsCsv(csv, {st});
+  std::ifstream in(csv);
+  std::string header, row;
+  std::getline(in, header);
+  std::getline(in, row);
+  EXPECT_NE(header.find(",quality,quality_reasons,degenerate_dims,"), std::string::npos);
+  EXPECT_NE(row.find(",degenerate,degenerate,1,"), std::string::npos) << row;
+  fs::remove_all(tmpl);
+}
+
 }  // namespace
 }  // namespace crackscan::lio

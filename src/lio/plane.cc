@@ -7,7 +7,8 @@ namespace crackscan::lio {
 namespace {
 
 template <typename Get>
-std::optional<Plane> fit(std::size_t n, Get get, double threshold, double min_spread) {
+std::optional<Plane> fit(std::size_t n, Get get, double threshold, double min_spread, double max_curvature,
+                         int anchor) {
   if (n < 3) return std::nullopt;
   Vec3 mean = Vec3::Zero();
   for (std::size_t i = 0; i < n; ++i) mean += get(i);
@@ -21,6 +22,7 @@ std::optional<Plane> fit(std::size_t n, Get get, double threshold, double min_sp
   // Collinear (or coincident) neighbours do not define a plane.
   if (!(ev(1) > 1e-6 * ev(2))) return std::nullopt;
   if (ev(1) < 4.0 * ev(0) || ev(1) < min_spread * min_spread * static_cast<double>(n)) return std::nullopt;
+  if (max_curvature > 0 && ev(0) > max_curvature * max_curvature * ev(1)) return std::nullopt;
   Plane pl;
   pl.normal = eigenvectorOf(cov, ev(0));  // ev(1) >= 4 ev(0): well separated
   pl.d = -pl.normal.dot(mean);
@@ -28,6 +30,13 @@ std::optional<Plane> fit(std::size_t n, Get get, double threshold, double min_sp
     const double a = std::abs(pl.signedDistance(get(i)));
     pl.max_abs_dist = std::max(pl.max_abs_dist, a);
     if (a > threshold) return std::nullopt;
+  }
+  if (anchor > 0 && static_cast<std::size_t>(anchor) < n) {
+    // Offset through the nearest neighbours only (see plane.h): on a curved surface the mean of
+    // all neighbours lies off the surface by about a^2 / 6r at the query.
+    Vec3 c = Vec3::Zero();
+    for (int i = 0; i < anchor; ++i) c += get(static_cast<std::size_t>(i));
+    pl.d = -pl.normal.dot(c / static_cast<double>(anchor));
   }
   return pl;
 }
@@ -64,13 +73,16 @@ Vec3 eigenvectorOf(const Mat3& C, double lambda) {
   return v / std::sqrt(nv);
 }
 
-std::optional<Plane> fitPlane(const std::vector<Vec3>& points, double threshold, double min_spread) {
-  return fit(points.size(), [&](std::size_t i) -> const Vec3& { return points[i]; }, threshold, min_spread);
+std::optional<Plane> fitPlane(const std::vector<Vec3>& points, double threshold, double min_spread,
+                              double max_curvature, int anchor) {
+  return fit(points.size(), [&](std::size_t i) -> const Vec3& { return points[i]; }, threshold, min_spread,
+             max_curvature, anchor);
 }
 
-std::optional<Plane> fitPlane(const std::vector<Neighbor>& neighbors, double threshold, double min_spread) {
+std::optional<Plane> fitPlane(const std::vector<Neighbor>& neighbors, double threshold, double min_spread,
+                              double max_curvature, int anchor) {
   return fit(neighbors.size(), [&](std::size_t i) -> const Vec3& { return neighbors[i].p; }, threshold,
-             min_spread);
+             min_spread, max_curvature, anchor);
 }
 
 }  // namespace crackscan::lio

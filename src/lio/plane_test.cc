@@ -5,6 +5,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <random>
 
 namespace crackscan::lio {
@@ -89,6 +90,30 @@ TEST(SymmetricEigen, MatchesIterativeSolver) {
   EXPECT_TRUE(symmetricEigenvalues(Vec3(1, 1, 3).asDiagonal().toDenseMatrix()).isApprox(Vec3(1, 1, 3), 1e-7));
   // A double largest one keeps the smallest exact (cos is flat at pi).
   EXPECT_NEAR(symmetricEigenvalues(Vec3(1e-6, 2, 2).asDiagonal().toDenseMatrix())(0), 1e-6, 1e-14);
+}
+
+// A close curved member: neighbours on a cylinder of radius 0.3 m (the pier) at +-2.5 to
+// +-10 cm around a query on the surface, +-4 cm along the axis. The least-squares plane passes
+// 7.8 mm inside the arc at the query (mean of s^2 / 2r); anchored on the 3 nearest, 1 mm. The
+// curvature ratio sqrt(l0 / l1) is 5.9 mm / 40 mm = 0.15 (l1: the axial spread).
+TEST(FitPlane, CurvedSurfaceAnchorAndCurvature) {
+  const double r = 0.3;
+  const Vec3 query(r, 0, 0);  // on the surface, normal +x
+  std::vector<Vec3> nb;
+  for (double s : {0.025, 0.05, 0.075, 0.1})
+    for (double sign : {-1.0, 1.0})
+      for (double z : {-0.04, 0.04}) nb.push_back(Vec3(r * std::cos(sign * s / r), r * std::sin(sign * s / r), z));
+  // Sorted by distance to the query, as the kNN returns them.
+  std::sort(nb.begin(), nb.end(), [&](const Vec3& a, const Vec3& b) { return (a - query).norm() < (b - query).norm(); });
+  const auto plain = fitPlane(nb, 0.03, 0.0);
+  ASSERT_TRUE(plain);
+  const auto anchored = fitPlane(nb, 0.03, 0.0, 0.0, 3);
+  ASSERT_TRUE(anchored);
+  EXPECT_GT(std::abs(plain->signedDistance(query)), 0.007);
+  EXPECT_LT(std::abs(anchored->signedDistance(query)), 0.0015);
+  EXPECT_NEAR(std::abs(anchored->normal.x()), 1.0, 1e-6);
+  EXPECT_FALSE(fitPlane(nb, 0.03, 0.0, 0.1));
+  EXPECT_TRUE(fitPlane(nb, 0.03, 0.0, 0.2));
 }
 
 }  // namespace

@@ -51,26 +51,102 @@ Eigen::VectorXd NavState::boxminus(const NavState& y, int dim) const {
   return d;
 }
 
+bool imuStill(const ImuSample* first, std::size_t n, double acc_scale, const LioOptions& o, double* gyro_std,
+              double* acc_std) {
+  if (n < 2) return false;
+  Vec3 gm = Vec3::Zero(), am = Vec3::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    gm += first[i].gyro;
+    am += first[i].acc * acc_scale;
+  }
+  gm /= static_cast<double>(n);
+  am /= static_cast<double>(n);
+  double gv = 0, av = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    gv += (first[i].gyro - gm).squaredNorm();
+    av += (first[i].acc * acc_scale - am).squaredNorm();
+  }
+  const double gs = std::sqrt(gv / (3.0 * static_cast<double>(n))), as = std::sqrt(av / (3.0 * static_cast<double>(n)));
+  if (gyro_std) *gyro_std = gs;
+  if (acc_std) *acc_std = as;
+  return gs < o.init_still_gyro_std_rad_s && as < o.init_still_acc_std_m_s2;
+}
+
 ImuInitResult initializeImu(const std::vector<ImuSample>& samples, const LioOptions& o) {
   ImuInitResult r;
   if (samples.empty()) {
     r.error = "no IMU samples";
     return r;
   }
-  const TimeNs t_end = samples.front().t + fromSeconds(o.init_duration_s);
-  Vec3 acc_sum = Vec3::Zero(), gyr_sum = Vec3::Zero();
-  std::size_t n = 0;
-  for (const auto& s : samples) {
-    if (s.t > t_end) break;
-    acc_sum += s.acc;
-    gyr_sum += s.gyro;
-    ++n;
+  const TimeNs t0 = samples.front().t;
+  const TimeNs t_search = t0 + fromSeconds(o.init_max_duration_s);
+  std::size_t avail = 0;
+  while (avail < samples.size() && samples[avail].t <= t_search) ++avail;
+  // Input units are unknown until the mean is seen (m/s^2 or g): the acc thresholds are applied
+  // after a first scale guess from the first window's mean norm.
+  const TimeNs win = fromSeconds(o.init_window_s);
+  std::size_t w0 = 0;
+  while (w0 < avail && samples[w0].t < t0 + win) ++w0;
+  double scale_guess = 1.0;
+  if (w0 >= 2) {
+    Vec3 am = Vec3::Zero();
+    for (std::size_t i = 0; i < w0; ++i) am += samples[i].acc;
+    const double nrm = (am / static_cast<double>(w0)).norm();
+    if (nrm > 0.5 && nrm < 2.0 && o.detect_acc_in_g) scale_guess = 9.80665;
+  }
+  // Sliding windows [i, j) of init_window_s, stepping one sample; prefix sums keep it O(n).
+  std::size_t still_end = 0;  // samples [0, still_end) are still
+  r.motion_detected = false;
+  if (w0 >= 2 && samples[avail - 1].t >= t0 + win) {
+    std::vector<Vec3> sg(avail + 1, Vec3::Zero()), sa(avail + 1, Vec3::Zero());
+    std::vector<double> sg2(avail + 1, 0), sa2(avail + 1, 0);
+    for (std::size_t i = 0; i < avail; ++i) {
+      const Vec3 a = samples[i].acc * scale_guess;
+      sg[i + 1] = sg[i] + samples[i].gyro;
+      sa[i + 1] = sa[i] + a;
+      sg2[i + 1] = sg2[i] + samples[i].gyro.squaredNorm();
+      sa2[i + 1] = sa2[i] + a.squaredNorm();
+    }
+    const Vec3 g_ref = sg[w0] / static_cast<double>(w0), a_ref = sa[w0] / static_cast<double>(w0);
+    std::size_t j = w0;
+    still_end = avail;
+    for (std::size_t i = 0; i < avail; ++i) {
+      while (j < avail && samples[j].t < samples[i].t + win) ++j;
+      if (samples[j - 1].t - samples[i].t < 0.9 * o.init_window_s && j == avail) break;  // last partial window
+      const double n = static_cast<double>(j - i);
+      const Vec3 gm = (sg[j] - sg[i]) / n, am = (sa[j] - sa[i]) / n;
+      const double gstd = std::sqrt(std::max(0.0, (sg2[j] - sg2[i]) / n - gm.squaredNorm()) / 3.0);
+      const double astd = std::sqrt(std::max(0.0, (sa2[j] - sa2[i]) / n - am.squaredNorm()) / 3.0);
+      const bool still = gstd < o.init_still_gyro_std_rad_s && astd < o.init_still_acc_std_m_s2 &&
+                         (gm - g_ref).norm() < o.init_still_gyro_std_rad_s &&
+                         (am - a_ref).norm() < o.init_still_acc_std_m_s2;
+      if (!still) {
+        still_end = i;
+        r.motion_detected = true;
+        break;
+      }
+    }
+  }
+  r.still_s = still_end > 0 ? toSeconds(samples[still_end - 1].t - t0) : 0.0;
+  std::size_t n = still_end;
+  if (r.still_s < o.init_duration_s - 1e-9) {
+    // Moving start (or too little still data): the first init_duration_s, flagged.
+    r.moving = true;
+    const TimeNs t_end = t0 + fromSeconds(o.init_duration_s);
+    n = 0;
+    while (n < samples.size() && samples[n].t <= t_end) ++n;
   }
   r.samples = n;
   if (static_cast<int>(n) < o.init_min_samples) {
     r.error = "only " + std::to_string(n) + " IMU samples in the first " +
               std::to_string(o.init_duration_s) + " s (need " + std::to_string(o.init_min_samples) + ")";
     return r;
+  }
+  r.used_s = toSeconds(samples[n - 1].t - t0);
+  Vec3 acc_sum = Vec3::Zero(), gyr_sum = Vec3::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    acc_sum += samples[i].acc;
+    gyr_sum += samples[i].gyro;
   }
   const Vec3 acc_mean = acc_sum / static_cast<double>(n);
   r.gyro_bias = gyr_sum / static_cast<double>(n);
@@ -92,9 +168,12 @@ ImuInitResult initializeImu(const std::vector<ImuSample>& samples, const LioOpti
   }
   r.gyro_std = std::sqrt(gvar / static_cast<double>(n));
   r.acc_std = std::sqrt(avar / static_cast<double>(n));
-  r.moving = r.gyro_std > o.init_static_gyro_rad_s || r.gyro_bias.norm() > 5 * o.init_static_gyro_rad_s;
+  r.moving = r.moving || r.gyro_std > o.init_static_gyro_rad_s || r.gyro_bias.norm() > 5 * o.init_static_gyro_rad_s;
   // At rest the specific force is -g in the IMU frame; the first IMU frame is the world frame.
+  // A bias across gravity cannot be told from a tilt; along gravity it shows as a wrong |acc|,
+  // which normalize_acc absorbs into the scale (otherwise it is the observable bias part).
   r.gravity = -acc_mean.normalized() * o.gravity_m_s2;
+  if (!o.normalize_acc) r.acc_bias = acc_mean.normalized() * (r.acc_scale * r.mean_acc_norm - o.gravity_m_s2);
   r.ok = true;
   return r;
 }

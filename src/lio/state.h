@@ -54,11 +54,25 @@ struct ImuInitResult {
   Vec3 gyro_bias = Vec3::Zero();///< [rad/s]
   double gyro_std = 0;          ///< [rad/s]
   double acc_std = 0;           ///< [m/s^2] after scaling
+  Vec3 acc_bias = Vec3::Zero(); ///< [m/s^2] the observable part: along gravity, without normalize_acc only
+  double still_s = 0;           ///< [s] still interval detected at the start (0: none)
+  bool motion_detected = false; ///< the still interval ended inside the searched data (motion onset seen)
+  double used_s = 0;            ///< [s] span of the samples averaged
 };
 
-/// Static initialisation (FAST-LIO2 section IV-B): mean acc gives the gravity direction (and,
-/// with normalize_acc, the accelerometer scale), mean gyro the gyro bias. Uses the samples with
-/// t <= samples.front().t + init_duration_s.
+/// Still test of a run of IMU samples: per-axis standard deviations (RMS over the axes) of gyro and
+/// acc below init_still_gyro_std_rad_s / init_still_acc_std_m_s2 (acc multiplied by acc_scale).
+bool imuStill(const ImuSample* first, std::size_t n, double acc_scale, const LioOptions& options,
+              double* gyro_std = nullptr, double* acc_std = nullptr);
+
+/// Static initialisation (FAST-LIO2 section IV-B), with the still interval detected instead of
+/// assumed: in the first init_max_duration_s of samples, sliding windows of init_window_s are
+/// still while their gyro/acc standard deviations stay below init_still_*_std and their means stay
+/// within the same bounds of the first window's (a slow tilt or a smooth start moves the mean
+/// first). The samples before the first window that is not still are averaged: mean acc gives the
+/// gravity direction (and, with normalize_acc, the accelerometer scale), mean gyro the gyro bias.
+/// A still interval shorter than init_duration_s is a moving start: the first init_duration_s are
+/// averaged and `moving` is set (the filter then widens its priors).
 ImuInitResult initializeImu(const std::vector<ImuSample>& samples, const LioOptions& options);
 
 /// Forward propagation over dt [s] with constant input (gyro, acc) in the IMU frame:

@@ -115,7 +115,11 @@ TEST(ImuInit, StaticStartGivesGravityAndGyroBias) {
   ASSERT_TRUE(r.ok) << r.error;
   EXPECT_FALSE(r.acc_was_in_g);
   EXPECT_FALSE(r.moving);
-  EXPECT_TRUE(r.gyro_bias.isApprox(rig.gyro_bias, 1e-9));
+  // The detected still interval (about 1.5 s) is averaged, not only init_duration_s.
+  EXPECT_GT(r.still_s, 1.2);
+  EXPECT_LE(r.still_s, 1.5 + 1e-9);
+  EXPECT_TRUE(r.motion_detected);
+  EXPECT_LT((r.gyro_bias - rig.gyro_bias).norm(), 1e-5);
   // Gravity in the first IMU frame: R0^T (0, 0, -g).
   const Vec3 g_imu = motion.T_world_imu(0).linear().transpose() * Vec3(0, 0, -rig.gravity);
   EXPECT_LT((r.gravity - g_imu).norm(), 1e-6);
@@ -149,6 +153,39 @@ TEST(ImuInit, TooFewSamples) {
   const auto r = initializeImu(imu, o);
   EXPECT_FALSE(r.ok);
   EXPECT_NE(r.error.find("IMU samples"), std::string::npos);
+}
+
+// Still detection on a noisy IMU: 1.2 s at rest, then motion; and a start without rest.
+TEST(ImuInit, DetectsStillIntervalAndMovingStart) {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> ng(0, 0.0024), na(0, 0.028);  // paper-rig noise per sample at 200 Hz
+  std::vector<ImuSample> imu;
+  const Vec3 bg(0.003, -0.002, 0.001);
+  for (int i = 0; i < 600; ++i) {
+    const double t = i / 200.0;
+    ImuSample s;
+    s.t = static_cast<TimeNs>(i) * 5'000'000LL;
+    const double wave = t > 1.2 ? std::sin(6.0 * (t - 1.2)) : 0.0;
+    s.gyro = bg + Vec3(ng(rng), ng(rng), ng(rng)) + Vec3(0, 0, 0.3 * wave);
+    s.acc = Vec3(0, 0, 9.81) + Vec3(na(rng), na(rng), na(rng)) + Vec3(0.8 * wave, 0, 0);
+    imu.push_back(s);
+  }
+  LioOptions o;
+  ImuInitResult r = initializeImu(imu, o);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_FALSE(r.moving);
+  EXPECT_TRUE(r.motion_detected);
+  // The still part ends where the first window holding motion begins: up to one window early.
+  EXPECT_GT(r.still_s, 1.2 - o.init_window_s - 0.05);
+  EXPECT_LE(r.still_s, 1.2);
+  EXPECT_LT((r.gyro_bias - bg).norm(), 5e-4);
+  // Moving from the start: fallback to init_duration_s, flagged.
+  std::vector<ImuSample> moving(imu.begin() + 260, imu.end());
+  r = initializeImu(moving, o);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_TRUE(r.moving);
+  EXPECT_LT(r.still_s, o.init_duration_s);
+  EXPECT_NEAR(r.used_s, o.init_duration_s, 0.01);
 }
 
 }  // namespace

@@ -109,6 +109,28 @@ std::size_t VoxelMap::insert(const std::vector<Vec3>& points) {
   return added;
 }
 
+std::size_t VoxelMap::refine(const std::vector<Vec3>& points) {
+  std::size_t averaged = 0;
+  for (const Vec3& p : points) {
+    if (!p.allFinite()) continue;
+    const int vx = floorDiv(p.x(), inv_voxel_), vy = floorDiv(p.y(), inv_voxel_),
+              vz = floorDiv(p.z(), inv_voxel_);
+    const std::uint64_t vkey = packKey(vx, vy, vz);
+    const Slot* slot = findSlot(packKey(floorDivInt(vx, ratio_), floorDivInt(vy, ratio_), floorDivInt(vz, ratio_)));
+    if (!slot) continue;
+    Cell& c = cells_[slot->index];
+    auto it = std::find(c.voxel_keys.begin(), c.voxel_keys.end(), vkey);
+    if (it == c.voxel_keys.end()) continue;
+    const std::size_t j = static_cast<std::size_t>(it - c.voxel_keys.begin());
+    if (c.counts[j] >= max_average_) continue;
+    const double w = 1.0 / (c.counts[j] + 1);
+    c.pts[j] = (c.pts[j].cast<double>() * (1.0 - w) + p * w).cast<float>();
+    ++c.counts[j];
+    ++averaged;
+  }
+  return averaged;
+}
+
 void VoxelMap::knn(const Vec3& query, int k, double max_radius, std::vector<Neighbor>& out) const {
   out.clear();
   if (k <= 0 || cells_.empty()) return;

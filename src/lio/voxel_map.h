@@ -30,6 +30,9 @@ class VoxelMap {
   /// Inserts points (world frame); a voxel already holding a point averages it in (up to max_average).
   /// Returns how many voxels were newly filled.
   std::size_t insert(const std::vector<Vec3>& points);
+  /// Averages points into the voxels that already hold one and drops the others (no new voxels).
+  /// Returns how many were averaged in.
+  std::size_t refine(const std::vector<Vec3>& points);
   /// Exact k nearest map points within max_radius [m], sorted by distance (fewer when the map
   /// holds fewer within the radius). `out` is cleared first.
   void knn(const Vec3& query, int k, double max_radius, std::vector<Neighbor>& out) const;

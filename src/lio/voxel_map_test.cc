@@ -105,5 +105,14 @@ TEST(VoxelDownsample, CentroidsMatchReference) {
   EXPECT_TRUE(voxelDownsample({}, 0.1).empty());
 }
 
+// refine() averages into existing voxels and never adds one (still scans, map hygiene).
+TEST(VoxelMap, RefineAveragesWithoutNewVoxels) {
+  VoxelMap m(0.1, 0.3);
+  m.insert({Vec3(0.05, 0.05, 0.05)});
+  EXPECT_EQ(m.refine({Vec3(0.07, 0.05, 0.05), Vec3(0.55, 0.05, 0.05), Vec3(2.0, 2.0, 2.0)}), 1u);
+  ASSERT_EQ(m.size(), 1u);
+  EXPECT_NEAR(m.points().front().x(), 0.06, 1e-6);
+}
+
 }  // namespace
 }  // namespace crackscan::lio

@@ -1,0 +1,180 @@
+// Hard cases for the odometry on the simulator (lio/sim_scenes.h, the pipeline's close-range
+// options): each is either handled (small error against the ground truth) or detected and flagged
+// (ScanQuality, RunReport::bad_intervals). Figures: `lio_scene_bench SCENE SECONDS` and
+// docs/odometry.md ("Hard cases").
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+
+#include "lio/sim_scenes.h"
+
+namespace crackscan::lio {
+namespace {
+
+using simcases::SimCaseResult;
+
+SimCaseResult run(simcases::SimCase c, const LioOptions& o = closeRangeOptions()) {
+  SimCaseResult r = simcases::runCase(c, o);
+  std::printf("[%s] %s\n", c.name.c_str(), simcases::summary(r).c_str());
+  return r;
+}
+
+std::size_t countQuality(const SimCaseResult& r, ScanQuality q) {
+  return static_cast<std::size_t>(std::count_if(r.res.scans.begin(), r.res.scans.end(),
+                                                [q](const ScanStats& s) { return s.quality == q; }));
+}
+
+bool hasWarning(const SimCaseResult& r, const std::string& what) {
+  for (const auto& w : r.res.report.warnings)
+    if (w.find(what) != std::string::npos) return true;
+  return false;
+}
+
+// The issue's pier (0.6 m diameter, 0.6 m stand-off, ground, deck, posts), static start and the
+// first 6 s of the walk. Old code: 8.7 mm off during the static start (curvature-biased planes,
+// and the still rig's repeated rings collapsing the neighbourhoods), 10 % ghost map points.
+TEST(SimHardCases, PierCloseCurvedMember) {
+  const SimCaseResult r = run(simcases::makeCase("pier", 8.0));
+  EXPECT_LT(r.static_max_err_m, 0.004);
+  EXPECT_LT(r.eval.ate_raw.rmse_m, 0.006);
+  EXPECT_LT(r.max_err_m, 0.010);
+  EXPECT_LT(r.max_jump_m, 0.006);
+  EXPECT_LT(r.map_ghost_fraction, 0.01);
+  EXPECT_EQ(r.res.report.scans_lost, 0u);
+  // The init found the 2 s still start (not only init_duration_s); the C2 ramp into motion looks
+  // still for a few tenths of a second more.
+  EXPECT_GT(r.res.report.init.still_s, 1.7);
+  EXPECT_LT(r.res.report.init.still_s, 2.6);
+  EXPECT_FALSE(r.res.report.init.moving);
+}
+
+// Pier and ground only: rotation about the axis (with the tangential translation) is not seen by
+// the LiDAR. Old code: 1.7 m off after 10 s. Now: flagged degenerate, the IMU carries it.
+TEST(SimHardCases, ColumnWithGroundIsFlaggedAndHeld) {
+  const SimCaseResult r = run(simcases::makeCase("column", 8.0));
+  EXPECT_GT(countQuality(r, ScanQuality::kDegenerate), r.res.scans.size() / 2);
+  EXPECT_FALSE(r.res.report.bad_intervals.empty());
+  EXPECT_LT(r.eval.ate_raw.rmse_m, 0.010);
+  EXPECT_LT(r.max_jump_m, 0.006);
+  EXPECT_EQ(r.res.report.scans_lost, 0u);
+}
+
+// One wall and the ground: the translation along the wall is unobservable; it must be flagged
+// (every moving scan) and the IMU drift stay bounded (old code: 0.6 m RMS over 8 s).
+TEST(SimHardCases, SingleWallWithGroundIsFlagged) {
+  const SimCaseResult r = run(simcases::makeCase("wall", 6.0));
+  std::size_t flagged = 0;
+  for (const auto& s : r.res.scans)
+    if (s.degenerate_dims >= 1 && (s.quality_reasons & kReasonDegenerate)) ++flagged;
+  EXPECT_GE(flagged + 2, r.res.scans.size());
+  ASSERT_FALSE(r.res.report.bad_intervals.empty());
+  EXPECT_NE(qualityReasonsString(r.res.report.bad_intervals.front().reasons).find("degenerate"), std::string::npos);
+  EXPECT_TRUE(hasWarning(r, "ill-conditioned"));
+  EXPECT_LT(r.max_err_m, 0.10);
+}
+
+// Inside a tunnel lining (a horizontal cylinder, r 2.5 m, with a floor): the translation along the
+// axis is unobservable. The simulator's cylinder raycast returns hits from inside.
+TEST(SimHardCases, TunnelLiningIsFlagged) {
+  const SimCaseResult r = run(simcases::makeCase("tunnel", 6.0));
+  EXPECT_GT(countQuality(r, ScanQuality::kDegenerate), r.res.scans.size() * 9 / 10);
+  EXPECT_LT(r.max_err_m, 0.10);
+  EXPECT_EQ(r.res.report.scans_lost, 0u);
+}
+
+// Motion onset after the static start: no slide at the start of the walk (the issue: 0.3 m between
+// 3.5 and 5 s), zero-velocity updates only while still.
+TEST(SimHardCases, MotionOnsetAfterStaticStart) {
+  const SimCaseResult r = run(simcases::makeCase("pier", 6.0));
+  double onset_err = 0;
+  for (std::size_t i = 0; i < r.t_s.size(); ++i)
+    if (r.t_s[i] > 2.0) onset_err = std::max(onset_err, r.err_m[i]);
+  EXPECT_LT(onset_err, 0.008);
+  EXPECT_LT(r.max_jump_m, 0.006);
+  std::size_t still = 0, still_late = 0;
+  for (const auto& s : r.res.scans) {
+    still += s.stationary;
+    if (s.stationary && toSeconds(s.end_time) - 1.7e9 > 3.0) ++still_late;
+  }
+  EXPECT_GE(still, 15u);
+  EXPECT_EQ(still_late, 0u);
+}
+
+// 45 deg/s about the vertical at 0.55 m/s (0.7 m radius, 0.56 loop in 6 s).
+simcases::SimCase fastTurn() {
+  simcases::SimCase c = simcases::makeCase("yard", 8.0, 2.0, 0.5625);
+  c.name = "yard, 45 deg/s";
+  return c;
+}
+
+TEST(SimHardCases, FastTurn45DegPerSecond) {
+  const SimCaseResult r = run(fastTurn());
+  EXPECT_LT(r.eval.ate_raw.rmse_m, 0.010);
+  EXPECT_LT(r.max_jump_m, 0.010);
+  EXPECT_EQ(r.res.report.scans_lost + r.res.report.scans_suspect, 0u);
+}
+
+// LiDAR clock 5 ms late against the IMU, during the fast turn: handled without the offset known
+// (the poses are stamped 5 ms late: 2.8 mm at 0.55 m/s), and removed by lidar_time_offset_s.
+TEST(SimHardCases, LidarImuTimeOffset5ms) {
+  simcases::SimCase c = fastTurn();
+  c.lidar_clock_offset_s = 0.005;
+  c.name = "yard, 45 deg/s, LiDAR +5 ms";
+  const SimCaseResult r = run(c);
+  EXPECT_LT(r.eval.ate_raw.rmse_m, 0.015);
+  EXPECT_EQ(r.res.report.scans_lost, 0u);
+  LioOptions o = closeRangeOptions();
+  o.lidar_time_offset_s = 0.005;
+  c.name = "yard, 45 deg/s, LiDAR +5 ms, offset known";
+  c.lidar_clock_offset_s = 0.005;
+  const SimCaseResult k = run(c, o);
+  // The estimate is in the IMU clock again; compare with the truth 5 ms earlier than the stamps:
+  // same error level as without an offset.
+  EXPECT_LT(k.eval.ate_raw.rmse_m, 0.010);
+}
+
+// Three sweeps lost in the middle of the walk (0.3 s of IMU only).
+TEST(SimHardCases, ThreeDroppedSweeps) {
+  simcases::SimCase c = simcases::makeCase("pier", 7.0);
+  c.drop_sweeps = {40, 41, 42};
+  c.name = "pier, sweeps 40-42 dropped";
+  const SimCaseResult r = run(c);
+  EXPECT_EQ(r.res.scans.size(), 67u);
+  EXPECT_LT(r.eval.ate_raw.rmse_m, 0.008);
+  EXPECT_LT(r.max_jump_m, 0.008);
+  EXPECT_EQ(r.res.report.scans_lost, 0u);
+}
+
+// A sweep where 95 % of the raw points hit the ground, in the yard (well conditioned otherwise).
+// After the 5 cm downsampling the other surfaces keep enough points that the update stays well
+// conditioned (the weakest normalised eigenvalue drops but stays above degeneracy_min_eig):
+// handled, no jump. (The old code gave 16 mm raw ATE on this clip without the special sweep.)
+TEST(SimHardCases, SweepWith95PercentOnOnePlane) {
+  simcases::SimCase c = simcases::makeCase("yard", 6.0);
+  c.dominant_plane_sweep = 40;
+  c.name = "yard, sweep 40 95 % ground";
+  const SimCaseResult r = run(c);
+  const auto it = std::find_if(r.res.scans.begin(), r.res.scans.end(),
+                               [](const ScanStats& s) { return s.index == 40; });
+  ASSERT_NE(it, r.res.scans.end());
+  EXPECT_EQ(it->status, ScanStatus::kUpdated);
+  EXPECT_NE(it->quality, ScanQuality::kLost);
+  EXPECT_LT(r.eval.ate_raw.rmse_m, 0.006);
+  EXPECT_LT(r.max_jump_m, 0.006);
+  EXPECT_LT(r.map_ghost_fraction, 0.01);
+}
+
+// No static start: the fallback initialises from a short window with wide priors and says so.
+TEST(SimHardCases, MovingStartFallsBackWithWarning) {
+  simcases::SimCase c = simcases::makeCase("yard", 4.0, 0.0, 0.2);
+  c.name = "yard, no static start";
+  const SimCaseResult r = run(c);
+  EXPECT_TRUE(r.res.report.init.moving);
+  EXPECT_TRUE(hasWarning(r, "does not look static"));
+  EXPECT_GE(r.res.lidar_trajectory.size(), 30u);
+  EXPECT_LT(r.eval.ate_raw.rmse_m, 0.05);
+}
+
+}  // namespace
+}  // namespace crackscan::lio
