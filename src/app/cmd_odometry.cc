@@ -102,7 +102,7 @@ void addOdometryCommand(CLI::App& app) {
   odo->add_option("--recording", recording, "ROS1 bag or extractor folder")->required()->check(CLI::ExistingPath);
   odo->add_option("--calib", calib_path, "calibration YAML (T_imu_lidar, imu_acc_in_g)")->required()->check(CLI::ExistingFile);
   odo->add_option("--out", out_dir, "output folder")->required();
-  odo->add_option("--config", config, "odometry options YAML (docs/odometry.md)")->check(CLI::ExistingFile);
+  odo->add_option("--config", config, "odometry options YAML over the close-range defaults that `crackscan run` uses (docs/odometry.md)")->check(CLI::ExistingFile);
   odo->add_option("--trajectory", trajectory,
                   "hand in T_world_imu (TUM, IMU clock) from another odometry: the filter is skipped, scans are "
                   "undistorted and mapped with it")
@@ -117,7 +117,9 @@ void addOdometryCommand(CLI::App& app) {
   odo->add_flag("--json", json, "print the run summary as JSON");
   odo->callback([] {
     const Calibration calib = loadCalibration(calib_path);
-    lio::LioOptions options = config.empty() ? lio::LioOptions{} : lio::loadLioOptions(config);
+    // The same defaults as `crackscan run` (close-range settings), so both give the same trajectory.
+    const lio::LioOptions defaults = lio::closeRangeOptions();
+    lio::LioOptions options = config.empty() ? defaults : lio::loadLioOptions(config, defaults);
     if (no_dense) options.keep_dense_points = false;
     options.Check();
     io::ReadOptions ro;

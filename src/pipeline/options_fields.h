@@ -23,6 +23,8 @@ void visitFields(lio::LioOptions& o, V& v) {
   v("plane_threshold_m", o.plane_threshold_m, "[m] plane validity: neighbours within this of the plane");
   v("plane_max_neighbor_m", o.plane_max_neighbor_m, "[m] farther neighbours are not used");
   v("plane_min_spread_m", o.plane_min_spread_m, "[m] neighbours must span 2D");
+  v("plane_max_curvature", o.plane_max_curvature, "reject neighbourhoods more curved than this (0 = off)");
+  v("plane_anchor_neighbors", o.plane_anchor_neighbors, "the plane passes through the centroid of this many nearest neighbours (curved surfaces)");
   v("residual_gate_factor", o.residual_gate_factor, "[sqrt(m)] |r| <= factor sqrt(range)");
   v("max_residual_m", o.max_residual_m, "[m] absolute residual gate");
   v("point_sigma_m", o.point_sigma_m, "[m] point-to-plane noise");
@@ -37,6 +39,11 @@ void visitFields(lio::LioOptions& o, V& v) {
   v("acc_bias_walk", o.acc_bias_walk, "[m/s^3/sqrt(Hz)]");
   v("init_duration_s", o.init_duration_s, "[s] static start averaged for the initialisation");
   v("init_min_samples", o.init_min_samples, "minimum IMU samples in that window");
+  v("init_max_duration_s", o.init_max_duration_s, "[s] longest still interval used for the initialisation");
+  v("init_window_s", o.init_window_s, "[s] sliding window of the still detection");
+  v("init_still_gyro_std_rad_s", o.init_still_gyro_std_rad_s, "[rad/s] window gyro std below which the rig is still");
+  v("init_still_acc_std_m_s2", o.init_still_acc_std_m_s2, "[m/s^2] window acc std below which the rig is still");
+  v("init_moving_prior_scale", o.init_moving_prior_scale, "prior sigmas widened by this without a static start");
   v("gravity_m_s2", o.gravity_m_s2, "[m/s^2]");
   v("normalize_acc", o.normalize_acc, "scale accelerations so the static mean is gravity");
   v("detect_acc_in_g", o.detect_acc_in_g, "detect an IMU reporting in g");
@@ -48,6 +55,16 @@ void visitFields(lio::LioOptions& o, V& v) {
   v("imu_gap_s", o.imu_gap_s, "[s] larger IMU steps are gaps");
   v("max_step_s", o.max_step_s, "[s] propagation sub-step across gaps");
   v("degeneracy_min_eig", o.degeneracy_min_eig, "ill-conditioned update flag");
+  v("degeneracy_projection", o.degeneracy_projection, "constrain only the observable directions of each update");
+  v("zupt_sigma_m_s", o.zupt_sigma_m_s, "[m/s] zero-velocity update on still scans (0 = off)");
+  v("lidar_time_offset_s", o.lidar_time_offset_s, "[s] known LiDAR clock offset against the IMU");
+  v("quality_max_residual_rms_m", o.quality_max_residual_rms_m, "[m] larger residual RMS: suspect scan");
+  v("quality_min_matched_fraction", o.quality_min_matched_fraction, "fewer matched points: suspect scan");
+  v("quality_lost_matched_fraction", o.quality_lost_matched_fraction, "fewer matched points: lost scan");
+  v("quality_max_correction_mahal", o.quality_max_correction_mahal, "larger update correction (Mahalanobis): suspect scan");
+  v("quality_lost_correction_mahal", o.quality_lost_correction_mahal, "larger update correction (Mahalanobis): lost scan");
+  v("map_max_skipped_scans", o.map_max_skipped_scans, "after this many scans kept out of the map, insert one anyway");
+  v("map_insert_stationary", o.map_insert_stationary, "insert still scans as new map points (off: they only refine)");
   v("estimate_extrinsic", o.estimate_extrinsic, "estimate T_imu_lidar online");
   v("extrinsic_rot_sigma_deg", o.extrinsic_rot_sigma_deg, "[deg]");
   v("extrinsic_trans_sigma_m", o.extrinsic_trans_sigma_m, "[m]");

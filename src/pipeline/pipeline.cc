@@ -245,8 +245,10 @@ class Runner {
     }
     // The warnings go with the timings so that a script reading timings.json sees a bad stretch
     // of odometry (or any other stage's warning) without parsing the log.
-    writeFileAtomically(path(out_, "timings.json"),
-                        json{{"stages", stages}, {"total_seconds", total}, {"warnings", res_.warnings}}.dump(1) + "\n");
+    json j{{"stages", stages}, {"total_seconds", total}, {"warnings", res_.warnings}};
+    for (const auto& r : manifest_.records)
+      if (r.stage == Stage::kOdometry && r.summary.contains("quality")) j["odometry_quality"] = r.summary["quality"];
+    writeFileAtomically(path(out_, "timings.json"), j.dump(1) + "\n");
   }
 
   void warn(const std::string& w) {
@@ -301,10 +303,17 @@ class Runner {
                  {"dense_points", res.dense.p_world.size()},
                  {"processing_s", res.report.total_time_s},
                  {"data_s", res.report.data_duration_s},
-                 {"detail", fmt::format("{} scans ({} ill-conditioned), {:.1f} ms/scan, {} dense points",
-                                        res.scans.size(), res.report.scans_degenerate,
+                 {"quality", lio::qualityJson(res.report)},
+                 {"detail", fmt::format("{} scans ({} ill-conditioned, {} suspect, {} lost), {:.1f} ms/scan, {} dense points",
+                                        res.scans.size(), res.report.scans_degenerate, res.report.scans_suspect,
+                                        res.report.scans_lost,
                                         res.scans.empty() ? 0.0 : 1e3 * res.report.total_time_s / res.scans.size(),
                                         res.dense.p_world.size())}};
+    // A bad stretch must not pass silently: everything downstream is placed with this trajectory.
+    if (!r.summary["quality"]["ok"].get<bool>())
+      warn(fmt::format("odometry: the trajectory is not trustworthy in {} stretch(es) ({} suspect, {} lost scans; "
+                       "01-odometry/scans.csv, column quality): crack positions there may be wrong",
+                       res.report.bad_intervals.size(), res.report.scans_suspect, res.report.scans_lost));
   }
 
   /// --trajectory: the map is built by placing every LiDAR point with the trajectory interpolated
