@@ -59,7 +59,7 @@ int main(int argc, char** argv) {
   c.dominant_plane_sweep = extra.dominant_plane_sweep;
   const simcases::SimCaseResult r = simcases::runCase(c, o);
   if (dump) {
-    std::printf("scan t_s status quality reasons upd matched it rms_mm eig0 ddim mahal still ins err_mm err_deg\n");
+    std::printf("scan t_s status quality reasons upd matched it rms_mm eig0 ddim mahal still ins err_mm err_deg sigma_mm\n");
     std::size_t j = 0;
     for (const auto& s : r.res.scans) {
       double e = -1, er = -1, t = -1;
@@ -70,10 +70,10 @@ int main(int argc, char** argv) {
         ++j;
       }
       const std::string why = qualityReasonsString(s.quality_reasons);
-      std::printf("%zu %.2f %s %s %s %zu %zu %d %.2f %.5f %d %.2f %d %d %.2f %.3f\n", s.index, t, toString(s.status),
+      std::printf("%zu %.2f %s %s %s %zu %zu %d %.2f %.5f %d %.2f %d %d %.2f %.3f %.2f\n", s.index, t, toString(s.status),
                   toString(s.quality), why.empty() ? "-" : why.c_str(), s.update_points,
                   s.matched_points, s.iterations, 1e3 * s.residual_rms_m, s.info_eigenvalues[0], s.degenerate_dims,
-                  s.correction_mahalanobis, int(s.stationary), int(s.map_inserted), e, er);
+                  s.correction_mahalanobis, int(s.stationary), int(s.map_inserted), e, er, 1e3 * s.position_sigma_m);
     }
   }
   for (const auto& w : r.res.report.warnings) std::printf("warning: %s\n", w.c_str());

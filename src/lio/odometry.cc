@@ -72,9 +72,10 @@ const char* toString(ScanQuality q) {
 
 std::string qualityReasonsString(unsigned mask) {
   static const char* const kNames[] = {"degenerate", "few_matches", "high_residual", "large_correction",
-                                       "no_update",  "not_converged", "imu_gap",     "map_init"};
+                                       "no_update",  "not_converged", "imu_gap",     "map_init",
+                                       "uncertain"};
   std::string s;
-  for (unsigned b = 0; b < 8; ++b) {
+  for (unsigned b = 0; b < 9; ++b) {
     if (!(mask & (1u << b))) continue;
     if (!s.empty()) s += '|';
     s += kNames[b];
@@ -354,7 +355,11 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   lap = std::chrono::steady_clock::now();
   const Mat3 R_wl = x_.R * x_.R_il;
   const Vec3 t_wl = x_.R * x_.t_il + x_.p;
-  const bool trusted = st.quality == ScanQuality::kGood || st.quality == ScanQuality::kDegenerate;
+  // A scan that is suspect only because the position is uncertain (a long degenerate stretch) is
+  // consistent with the map: keeping it out would only let the IMU drift further.
+  const unsigned inconsistent = kReasonFewMatches | kReasonHighResidual | kReasonLargeCorrection | kReasonNoUpdate;
+  const bool trusted = st.quality == ScanQuality::kGood || st.quality == ScanQuality::kDegenerate ||
+                       (st.quality == ScanQuality::kSuspect && !(st.quality_reasons & inconsistent));
   const bool still_skip = st.stationary && !o_.map_insert_stationary && st.status != ScanStatus::kMapInit;
   st.map_inserted = !still_skip && (trusted || o_.map_max_skipped_scans == 0 || skipped_inserts_ >= o_.map_max_skipped_scans);
   if (still_skip) {
@@ -463,6 +468,15 @@ void LidarInertialOdometry::assessQuality(ScanStats& st) const {
       worse(ScanQuality::kSuspect);
     }
     if (!st.converged && q >= ScanQuality::kSuspect) r |= kReasonNotConverged;
+  }
+  // Degenerate updates leave the weak directions to the IMU, whose position error grows with the
+  // cube of the time; the filter's own covariance says when that has gone on for too long (a
+  // tunnel or a long wall walked along its length), so a degenerate stretch cannot pass as good.
+  st.position_sigma_m = std::sqrt(std::max(
+      0.0, Eigen::SelfAdjointEigenSolver<Mat3>(P_.block<3, 3>(kPos, kPos), Eigen::EigenvaluesOnly).eigenvalues()(2)));
+  if (o_.quality_max_position_sigma_m > 0 && st.position_sigma_m > o_.quality_max_position_sigma_m) {
+    r |= kReasonUncertain;
+    worse(ScanQuality::kSuspect);
   }
   st.quality = q;
   st.quality_reasons = r;

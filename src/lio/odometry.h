@@ -53,6 +53,7 @@ enum QualityReason : unsigned {
   kReasonNotConverged = 1u << 5,      ///< iterations exhausted (only counts together with another reason)
   kReasonImuGap = 1u << 6,            ///< an IMU gap was bridged in this scan
   kReasonMapInit = 1u << 7,           ///< first scan: the map was started from it (informational)
+  kReasonUncertain = 1u << 8,         ///< posterior position sigma > quality_max_position_sigma_m
 };
 /// "degenerate|few_matches|..." (empty for 0).
 std::string qualityReasonsString(unsigned mask);
@@ -88,6 +89,7 @@ struct ScanStats {
   unsigned quality_reasons = 0;        ///< QualityReason bits
   int degenerate_dims = 0;             ///< pose directions projected out of the LiDAR update (0-6)
   double matched_fraction = 0;         ///< matched / update points
+  double position_sigma_m = 0;         ///< [m] sqrt of the largest eigenvalue of the posterior position covariance
   double correction_mahalanobis = 0;   ///< sqrt(d^T P_prior^-1 d), d = posterior [-] prior (pose block)
   bool stationary = false;             ///< IMU still over the scan: zero-velocity update applied
   bool map_inserted = false;           ///< the scan's points went into the map

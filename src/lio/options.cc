@@ -25,7 +25,7 @@ void require(bool ok, const char* field, const char* what) {
   X(init_acc_bias_sigma) X(init_gravity_sigma) X(imu_gap_s) X(max_step_s)                  \
   X(degeneracy_min_eig) X(degeneracy_projection) X(zupt_sigma_m_s) X(lidar_time_offset_s) \
   X(quality_max_residual_rms_m) X(quality_min_matched_fraction) X(quality_lost_matched_fraction)   \
-  X(quality_max_correction_mahal) X(quality_lost_correction_mahal) X(map_max_skipped_scans) X(map_insert_stationary) \
+  X(quality_max_correction_mahal) X(quality_lost_correction_mahal) X(quality_max_position_sigma_m) X(map_max_skipped_scans) X(map_insert_stationary) \
   X(estimate_extrinsic) X(extrinsic_rot_sigma_deg)                   \
   X(extrinsic_trans_sigma_m) X(keep_dense_points) X(dense_stride)
 
@@ -85,6 +85,7 @@ void LioOptions::Check() const {
   require(quality_lost_matched_fraction >= 0 && quality_lost_matched_fraction <= quality_min_matched_fraction &&
               quality_min_matched_fraction <= 1,
           "quality_min_matched_fraction", "must satisfy 0 <= quality_lost_matched_fraction <= quality_min_matched_fraction <= 1");
+  require(quality_max_position_sigma_m >= 0, "quality_max_position_sigma_m", "must be >= 0 (0 = off)");
   require(quality_max_correction_mahal > 0 && quality_lost_correction_mahal >= quality_max_correction_mahal,
           "quality_max_correction_mahal", "must be > 0 and <= quality_lost_correction_mahal");
   require(map_max_skipped_scans >= 0, "map_max_skipped_scans", "must be >= 0 (0 = always insert)");

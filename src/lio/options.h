@@ -91,6 +91,12 @@ struct LioOptions {
   double quality_lost_matched_fraction = 0.02;///< fewer: lost
   double quality_max_correction_mahal = 6.0;  ///< correction sqrt(d^T P^-1 d) vs the IMU prediction above: suspect
   double quality_lost_correction_mahal = 30.0;///< above: lost
+  /// [m] posterior 1-sigma position uncertainty (largest axis) above which a scan is suspect: the
+  /// IMU has carried an unobserved direction for too long (0 = off). Chosen on the lio test scenes
+  /// (lio_scene_bench): the filter's sigma is pessimistic (IMU noise densities ~3x the paper
+  /// rig's); the pier and column stay below 10 / 22 mm at 7-8 mm error, the tunnel passes 30 mm at
+  /// ~15 mm error, the wall at ~6 mm.
+  double quality_max_position_sigma_m = 0.03;
   /// Only kGood and kDegenerate scans go into the map, so that a bad pose cannot lay down a
   /// ghost copy that then captures the estimate; after this many scans in a row kept out the
   /// next one is inserted anyway (the map must follow the rig; 0 = always insert).

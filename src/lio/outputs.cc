@@ -18,7 +18,7 @@ void writeScanStatsCsv(const std::string& path, const std::vector<ScanStats>& sc
           "converged,residual_rms_m,time_ms,cpu_ms,eig0,eig1,eig2,eig3,eig4,eig5,normal_eig0,normal_eig1,"
           "normal_eig2,degenerate,imu_samples,imu_gap,max_imu_step_s,has_point_times,map_points,prep_ms,"
           "downsample_ms,update_ms,insert_ms,dense_ms,quality,quality_reasons,degenerate_dims,matched_fraction,"
-          "correction_mahalanobis,stationary,map_inserted\n";
+          "correction_mahalanobis,stationary,map_inserted,position_sigma_m\n";
     os << std::setprecision(12);
     for (const auto& s : scans) {
       os << s.index << ',' << toSeconds(s.stamp) << ',' << toSeconds(s.end_time) << ',' << toString(s.status) << ','
@@ -31,7 +31,8 @@ void writeScanStatsCsv(const std::string& path, const std::vector<ScanStats>& sc
          << ',' << int(s.has_point_times) << ',' << s.map_points << ',' << s.prep_ms << ',' << s.downsample_ms
          << ',' << s.update_ms << ',' << s.insert_ms << ',' << s.dense_ms << ',' << toString(s.quality) << ','
          << qualityReasonsString(s.quality_reasons) << ',' << s.degenerate_dims << ',' << s.matched_fraction << ','
-         << s.correction_mahalanobis << ',' << int(s.stationary) << ',' << int(s.map_inserted) << '\n';
+         << s.correction_mahalanobis << ',' << int(s.stationary) << ',' << int(s.map_inserted) << ','
+         << s.position_sigma_m << '\n';
     }
   });
 }
@@ -65,6 +66,7 @@ nlohmann::json toJson(const ScanStats& s) {
           {"degenerate_dims", s.degenerate_dims},
           {"matched_fraction", s.matched_fraction},
           {"correction_mahalanobis", s.correction_mahalanobis},
+          {"position_sigma_m", s.position_sigma_m},
           {"stationary", s.stationary},
           {"map_inserted", s.map_inserted}};
 }

@@ -78,7 +78,15 @@ TEST(SimHardCases, SingleWallWithGroundIsFlagged) {
 // axis is unobservable. The simulator's cylinder raycast returns hits from inside.
 TEST(SimHardCases, TunnelLiningIsFlagged) {
   const SimCaseResult r = run(simcases::makeCase("tunnel", 6.0));
-  EXPECT_GT(countQuality(r, ScanQuality::kDegenerate), r.res.scans.size() * 9 / 10);
+  // Degenerate at first; once the IMU has carried the axis too long the position sigma makes
+  // the scans suspect (quality_max_position_sigma_m).
+  const std::size_t flagged =
+      countQuality(r, ScanQuality::kDegenerate) + countQuality(r, ScanQuality::kSuspect);
+  EXPECT_GT(flagged, r.res.scans.size() * 9 / 10);
+  EXPECT_GT(countQuality(r, ScanQuality::kSuspect), 0u);
+  std::size_t uncertain = 0;
+  for (const auto& s : r.res.scans) uncertain += (s.quality_reasons & kReasonUncertain) ? 1 : 0;
+  EXPECT_GT(uncertain, 0u);
   EXPECT_LT(r.max_err_m, 0.10);
   EXPECT_EQ(r.res.report.scans_lost, 0u);
 }

@@ -63,6 +63,7 @@ void visitFields(lio::LioOptions& o, V& v) {
   v("quality_lost_matched_fraction", o.quality_lost_matched_fraction, "fewer matched points: lost scan");
   v("quality_max_correction_mahal", o.quality_max_correction_mahal, "larger update correction (Mahalanobis): suspect scan");
   v("quality_lost_correction_mahal", o.quality_lost_correction_mahal, "larger update correction (Mahalanobis): lost scan");
+  v("quality_max_position_sigma_m", o.quality_max_position_sigma_m, "[m] larger posterior position sigma: suspect scan (0 = off)");
   v("map_max_skipped_scans", o.map_max_skipped_scans, "after this many scans kept out of the map, insert one anyway");
   v("map_insert_stationary", o.map_insert_stationary, "insert still scans as new map points (off: they only refine)");
   v("estimate_extrinsic", o.estimate_extrinsic, "estimate T_imu_lidar online");
