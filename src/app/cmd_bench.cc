@@ -21,10 +21,11 @@ void printScene(const bench::SceneResult& r, std::size_t done, std::size_t total
     std::printf("[%zu/%zu] scene %-10s FAILED in %s: %s (log: scenes/%s/log.txt)\n", done, total, r.scene.id.c_str(),
                 r.failed_stage.c_str(), r.reason.c_str(), r.scene.id.c_str());
   } else {
-    std::printf("[%zu/%zu] scene %-10s %-10s stand-off %s m, %s m/s, ATE %s mm, measured %zu/%zu in view (%s), "
+    std::printf("[%zu/%zu] scene %-10s %-10s stand-off %s m, %s m/s, ATE %s mm (odometry %s), measured %zu/%zu in view (%s), "
                 "MAE %s mm, RE %s, off-crack %zu/%zu, cracks >= 0.3 mm %zu/%zu, hairline %zu/%zu, %.0f s\n",
                 done, total, r.scene.id.c_str(), r.member.c_str(), fig(r.standoff_m, "{:.2f}").c_str(),
-                fig(r.speed_m_s, "{:.2f}").c_str(), fig(r.ate_mm, "{:.1f}").c_str(), r.measured_in_view, r.in_view,
+                fig(r.speed_m_s, "{:.2f}").c_str(), fig(r.ate_mm, "{:.1f}").c_str(),
+                r.odometry_ok ? "ok" : "flagged", r.measured_in_view, r.in_view,
                 fig(100 * r.share_measured, "{:.1f} %").c_str(), fig(r.mae_mm, "{:.3f}").c_str(),
                 fig(100 * r.mean_re, "{:.1f} %").c_str(), r.stations_off_crack, r.stations_measured, r.wide_found,
                 r.wide_cracks, r.hairline_found, r.hairline_cracks, r.total_seconds);

@@ -232,6 +232,14 @@ void collectFigures(const std::string& sim_dir, const std::string& run_dir, Scen
     const json t = readJson(timings);
     for (const auto& s : t.value("stages", json::array()))
       r.stage_seconds.emplace_back(s.at("stage").get<std::string>(), s.at("seconds").get<double>());
+    if (t.contains("odometry_quality")) {
+      const json& q = t["odometry_quality"];
+      r.odometry_ok = q.value("ok", true);
+      if (q.contains("scans")) {
+        r.odometry_suspect_scans = q["scans"].value("suspect", std::size_t{0});
+        r.odometry_lost_scans = q["scans"].value("lost", std::size_t{0});
+      }
+    }
   }
   r.total_seconds = 0;
   for (const auto& [stage, sec] : r.stage_seconds) r.total_seconds += sec;

@@ -43,6 +43,7 @@ json sceneJson(const SceneResult& r) {
   j["speed_m_s"] = num(r.speed_m_s);
   j["duration_s"] = num(r.duration_s);
   j["ate_se3_mm"] = num(r.ate_mm);
+  j["odometry"] = {{"ok", r.odometry_ok}, {"suspect_scans", r.odometry_suspect_scans}, {"lost_scans", r.odometry_lost_scans}};
   j["stations"] = {{"reference", r.reference_stations},
                    {"in_view_ge_0_2mm", r.in_view},
                    {"measured_in_view_ge_0_2mm", r.measured_in_view},
@@ -283,6 +284,9 @@ std::string benchHtml(const std::vector<SceneResult>& results, const std::vector
     auto row = [&](const std::string& k, const std::string& v) { s += "<tr><th>" + html(k) + "</th><td>" + html(v) + "</td></tr>"; };
     row("source", std::string(toString(r.scene.source)) + (r.scene.preset.empty() ? "" : " " + r.scene.preset) +
                       ", seed " + std::to_string(r.scene.seed));
+    row("odometry flag", r.odometry_ok ? std::string("ok")
+                                       : fmt::format("NOT ok: {} suspect, {} lost scans", r.odometry_suspect_scans,
+                                                     r.odometry_lost_scans));
     row("stand-off / speed", fmtNum(r.standoff_m, "{:.2f}") + " m / " + fmtNum(r.speed_m_s, "{:.2f}") + " m/s");
     row("ATE (SE(3)-aligned)", fmtNum(r.ate_mm, "{:.1f}") + " mm");
     row("stations >= 0.2 mm measured / in view", fmt::format("{} / {} ({}; of all stations {})", r.measured_in_view,

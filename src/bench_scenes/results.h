@@ -35,6 +35,10 @@ struct SceneResult {
   double speed_m_s = kNaN;          ///< [m/s] mean camera speed while moving
   double duration_s = kNaN;         ///< [s] simulated
   double ate_mm = kNaN;             ///< [mm] ATE RMSE, SE(3)-aligned, odometry vs gt_body.tum
+  /// The odometry's own verdict (timings.json odometry_quality): false when it flagged suspect or
+  /// lost scans. A large ATE with odometry_ok true is a silent failure.
+  bool odometry_ok = true;
+  std::size_t odometry_suspect_scans = 0, odometry_lost_scans = 0;
   std::size_t reference_stations = 0;
   /// Reference stations at least 0.2 mm wide that some keyframe images, and those measured.
   std::size_t in_view = 0, measured_in_view = 0;
