@@ -163,11 +163,15 @@ TEST(Aggregate, WarnsWhenTrainingSeedsAreInAnEvaluationAggregate) {
 TEST(Writers, JsonAndCsvHoldEveryScene) {
   std::vector<SceneResult> rs = {scene(1000, 4.0, 0.5, 10, 0.05, 0.1), failed(1001, "fusion", "out of memory, \"x\"")};
   rs[0].stage_seconds = {{"simulate", 10.0}, {"odometry", 2.5}};
+  rs[0].odometry_ok = false;
+  rs[0].odometry_suspect_scans = 7;
   const auto aggs = aggregateBench(rs);
   const auto j = benchJson(rs, aggs, {{"jobs", 2}});
   ASSERT_EQ(j.at("scenes").size(), 2u);
   EXPECT_EQ(j["scenes"][0]["ate_se3_mm"].get<double>(), 4.0);
   EXPECT_EQ(j["scenes"][0]["seconds"]["odometry"].get<double>(), 2.5);
+  EXPECT_FALSE(j["scenes"][0]["odometry"]["ok"].get<bool>());
+  EXPECT_EQ(j["scenes"][0]["odometry"]["suspect_scans"], 7);
   EXPECT_TRUE(j["scenes"][1]["ate_se3_mm"].is_null());  // NaN -> null
   EXPECT_EQ(j["scenes"][1]["failure"]["stage"], "fusion");
   EXPECT_EQ(j.at("failures").size(), 1u);
@@ -188,6 +192,8 @@ TEST(Writers, JsonAndCsvHoldEveryScene) {
   EXPECT_EQ(columns(lines[2]), columns(lines[0]));
   EXPECT_EQ(lines[1].rfind("1000,random,1000,evaluation,1,", 0), 0u);
   EXPECT_NE(lines[2].find("\"out of memory, \"\"x\"\"\""), std::string::npos);
+  EXPECT_NE(lines[0].find(",ate_se3_mm,odometry_ok,odometry_suspect_scans,"), std::string::npos);
+  EXPECT_NE(lines[1].find(",4,0,7,0,"), std::string::npos);  // ATE 4, odometry flagged, 7 suspect, 0 lost
   const std::string page = benchHtml(rs, aggs);
   EXPECT_NE(page.find("<svg"), std::string::npos);
   EXPECT_NE(page.find("failed in fusion"), std::string::npos);

@@ -205,13 +205,14 @@ json benchJson(const std::vector<SceneResult>& results, const std::vector<Aggreg
 std::string benchCsv(const std::vector<SceneResult>& results) {
   std::ostringstream o;
   o << "id,source,seed,split,ok,failed_stage,reason,member,standoff_m,speed_m_s,duration_s,ate_se3_mm,"
-       "reference_stations,in_view_ge_0_2mm,measured_in_view_ge_0_2mm,share_measured,share_measured_all,"
+       "odometry_ok,odometry_suspect_scans,odometry_lost_scans,reference_stations,in_view_ge_0_2mm,measured_in_view_ge_0_2mm,share_measured,share_measured_all,"
        "matched_measured,mae_mm,mean_re,stations_measured,stations_off_crack,off_crack_share,wide_cracks,wide_found,"
        "wide_found_share,hairline_cracks,hairline_found,hairline_recall,total_seconds\n";
   for (const auto& r : results) {
     o << csvCell(r.scene.id) << ',' << toString(r.scene.source) << ',' << r.scene.seed << ',' << r.scene.split() << ','
       << (r.ok ? 1 : 0) << ',' << csvCell(r.failed_stage) << ',' << csvCell(r.reason) << ',' << csvCell(r.member) << ','
       << csvNum(r.standoff_m) << ',' << csvNum(r.speed_m_s) << ',' << csvNum(r.duration_s) << ',' << csvNum(r.ate_mm)
+      << ',' << (r.odometry_ok ? 1 : 0) << ',' << r.odometry_suspect_scans << ',' << r.odometry_lost_scans
       << ',' << r.reference_stations << ',' << r.in_view << ',' << r.measured_in_view << ',' << csvNum(r.share_measured)
       << ',' << csvNum(r.share_measured_all) << ',' << r.matched_measured << ',' << csvNum(r.mae_mm) << ','
       << csvNum(r.mean_re) << ',' << r.stations_measured << ',' << r.stations_off_crack << ','
