@@ -97,7 +97,8 @@ struct LioOptions {
   /// rig's); the pier and column stay below 10 / 22 mm at 7-8 mm error, the tunnel passes 30 mm at
   /// ~15 mm error, the wall at ~6 mm.
   double quality_max_position_sigma_m = 0.03;
-  /// Only kGood and kDegenerate scans go into the map, so that a bad pose cannot lay down a
+  /// Only kGood and kDegenerate scans (and kSuspect ones whose only reason is the position
+  /// uncertainty) go into the map, so that a bad pose cannot lay down a
   /// ghost copy that then captures the estimate; after this many scans in a row kept out the
   /// next one is inserted anyway (the map must follow the rig; 0 = always insert).
   int map_max_skipped_scans = 10;
