@@ -121,7 +121,7 @@ void addOdometryCommand(CLI::App& app) {
     const lio::LioOptions defaults = lio::closeRangeOptions();
     lio::LioOptions options = config.empty() ? defaults : lio::loadLioOptions(config, defaults);
     if (no_dense) options.keep_dense_points = false;
-    options.Check();
+    options.check();
     io::ReadOptions ro;
     ro.read_images = false;
     ro.imu_acc_in_g = calib.imu_acc_in_g;

@@ -40,7 +40,7 @@ pipeline::PipelineOptions optionsFrom(const RunArgs& a) {
     o.refinement.sam_checkpoint = a.sam_checkpoint;
   }
   if (!a.gt_masks.empty()) o.segmentation.masks_dir = a.gt_masks;
-  o.Check();
+  o.check();
   return o;
 }
 
@@ -191,7 +191,7 @@ void addDemoCommand(CLI::App& app) {
     pipeline::PipelineOptions o;
     o.measurement.stations.max_footprint_mm_per_px = 1.0;
     if (!config.empty()) o = pipeline::loadPipelineOptions(config, o);
-    o.Check();
+    o.check();
     pipeline::RunInputs in;
     in.recording = (fs::path(sim_dir) / "recording.bag").string();
     in.calibration = (fs::path(sim_dir) / "calibration.yaml").string();

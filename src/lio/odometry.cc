@@ -85,7 +85,7 @@ std::string qualityReasonsString(unsigned mask) {
 
 LidarInertialOdometry::LidarInertialOdometry(const LioOptions& options, const Pose& T_imu_lidar)
     : o_(options), T_imu_lidar_init_(T_imu_lidar), map_(options.map_voxel_m, options.map_cell_m, options.map_voxel_average) {
-  o_.Check();
+  o_.check();
   dim_ = o_.estimate_extrinsic ? kFullDim : kBaseDim;
   x_.R_il = T_imu_lidar.linear();
   x_.t_il = T_imu_lidar.translation();

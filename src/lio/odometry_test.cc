@@ -188,7 +188,7 @@ TEST(Odometry, LocalMapWindowEvictsFarCells) {
   const auto ev = evaluateTrajectory(Trajectory(poses), d.gt_first_imu);
   EXPECT_LT(ev.ate_raw.rmse_m, 0.02);
   o.local_map_radius_m = 2.0;  // smaller than the range: the scan would leave the window
-  EXPECT_THROW(o.Check(), std::invalid_argument);
+  EXPECT_THROW(o.check(), std::invalid_argument);
 }
 
 TEST(Odometry, BadOptionsThrow) {
@@ -196,7 +196,7 @@ TEST(Odometry, BadOptionsThrow) {
   o.map_cell_m = 0.001;
   EXPECT_THROW(LidarInertialOdometry(o, Pose::Identity()), std::invalid_argument);
   try {
-    o.Check();
+    o.check();
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("map_cell_m"), std::string::npos);
   }

@@ -31,7 +31,7 @@ void require(bool ok, const char* field, const char* what) {
 
 }  // namespace
 
-void LioOptions::Check() const {
+void LioOptions::check() const {
   require(blind_m >= 0, "blind_m", "must be >= 0 [m]");
   require(max_range_m > blind_m, "max_range_m", "must be > blind_m [m]");
   require(point_stride >= 1, "point_stride", "must be >= 1");
@@ -136,7 +136,7 @@ LioOptions loadLioOptions(const std::string& path, const LioOptions& base) {
     if (!known) throw std::runtime_error("loadLioOptions: " + path + ": unknown key '" + key + "'");
   }
   try {
-    o.Check();
+    o.check();
   } catch (const std::invalid_argument& e) {
     throw std::runtime_error("loadLioOptions: " + path + ": " + e.what());
   }

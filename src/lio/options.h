@@ -123,7 +123,7 @@ struct LioOptions {
   int dense_stride = 1;           ///< keep every n-th dense point (1 = all)
 
   /// Throws std::invalid_argument naming the first bad field.
-  void Check() const;
+  void check() const;
 };
 
 /// Reads a YAML file whose keys are the field names above (all optional); unknown keys throw,

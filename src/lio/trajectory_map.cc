@@ -59,7 +59,7 @@ ScanOutput undistortWithTrajectory(const LidarScan& scan, std::size_t index, con
 
 OdometryResult mapWithTrajectory(const std::vector<LidarScan>& scans, const Trajectory& traj,
                                  const Pose& T_imu_lidar, const LioOptions& options, const ProgressCallback& progress) {
-  options.Check();
+  options.check();
   OdometryResult res;
   std::vector<StampedPose> lidar;
   std::size_t outside_points = 0;

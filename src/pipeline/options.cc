@@ -135,7 +135,7 @@ std::string sectionNames() {
 
 }  // namespace
 
-void CleaningOptions::Check() const {
+void CleaningOptions::check() const {
   require(crop == "none" || crop == "view" || crop == "path" || crop == "box", "crop",
           "must be view, path, box or none, got '" + crop + "'");
   require(view_max_depth_m > 0.1, "view_max_depth_m", "must be > 0.1 [m]");
@@ -153,7 +153,7 @@ void CleaningOptions::Check() const {
   require(normal_k >= 3, "normal_k", "must be >= 3");
 }
 
-void SegmentationOptions::Check() const {
+void SegmentationOptions::check() const {
   require(downscale == 0 || downscale >= 1, "downscale", "must be 0 (automatic) or >= 1");
   require(auto_width_px >= 64, "auto_width_px", "must be >= 64 [px]");
   require(tile >= 64, "tile", "must be >= 64 [px]");
@@ -163,7 +163,7 @@ void SegmentationOptions::Check() const {
   require(threads >= 1, "threads", "must be >= 1");
 }
 
-void RefinementOptions::Check() const {
+void RefinementOptions::check() const {
   require(method == "none" || method == "classic" || method == "sam", "method",
           "must be none, classic or sam, got '" + method + "'");
   require(sam_model == "vit_b" || sam_model == "vit_l" || sam_model == "vit_h" || sam_model == "vit_t", "sam_model",
@@ -175,13 +175,13 @@ void RefinementOptions::Check() const {
   ridge.check();
 }
 
-void MeasurementOptions::Check() const {
+void MeasurementOptions::check() const {
   stations.check();
   inventory.check();
   require(cloud_crop_m >= 0, "cloud_crop_m", "must be >= 0 [m] (0 = all points)");
 }
 
-void ReportOptions::Check() const {
+void ReportOptions::check() const {
   require(overview_px >= 100 && overview_px <= 8000, "overview_px", "must be in [100, 8000] [px]");
   require(crops_per_crack >= 0, "crops_per_crack", "must be >= 0");
   require(crop_px >= 32, "crop_px", "must be >= 32 [px]");
@@ -192,7 +192,7 @@ void ReportOptions::Check() const {
 
 lio::LioOptions PipelineOptions::defaultOdometryOptions() { return lio::closeRangeOptions(); }
 
-void PipelineOptions::Check() const {
+void PipelineOptions::check() const {
   auto run = [](const char* section, auto&& f) {
     try {
       f();
@@ -200,14 +200,14 @@ void PipelineOptions::Check() const {
       throw std::invalid_argument(std::string(section) + "." + e.what());
     }
   };
-  run("odometry", [&] { odometry.Check(); });
-  run("cleaning", [&] { cleaning.Check(); });
+  run("odometry", [&] { odometry.check(); });
+  run("cleaning", [&] { cleaning.check(); });
   run("keyframes", [&] { keyframes.check(); });
-  run("segmentation", [&] { segmentation.Check(); });
-  run("refinement", [&] { refinement.Check(); });
+  run("segmentation", [&] { segmentation.check(); });
+  run("refinement", [&] { refinement.check(); });
   run("fusion", [&] { fusion.check(); });
-  run("measurement", [&] { measurement.Check(); });
-  run("report", [&] { report.Check(); });
+  run("measurement", [&] { measurement.check(); });
+  run("report", [&] { report.check(); });
 }
 
 PipelineOptions parsePipelineOptions(const std::string& yaml, const std::string& what, const PipelineOptions& base) {
@@ -237,7 +237,7 @@ PipelineOptions parsePipelineOptions(const std::string& yaml, const std::string&
     visitSection(section, o, reader);
   }
   try {
-    o.Check();
+    o.check();
   } catch (const std::invalid_argument& e) {
     throw std::runtime_error(what + ": " + e.what());
   }

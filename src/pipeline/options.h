@@ -36,7 +36,7 @@ struct CleaningOptions {
   int mls_order = 2;             ///< MLS polynomial order (reference code 2)
   double voxel_m = 0.0;          ///< [m] voxel thinning after MLS (0 = off)
   int normal_k = 20;             ///< neighbours for normals when MLS is off
-  void Check() const;            ///< throws std::invalid_argument naming the field
+  void check() const;            ///< throws std::invalid_argument naming the field
 };
 
 /// Base crack segmentation of the keyframe images.
@@ -60,7 +60,7 @@ struct SegmentationOptions {
   /// (seg/shape_filter.h, docs/segmentation.md).
   bool shape_filter = false;
   int threads = 2;         ///< LibTorch threads
-  void Check() const;
+  void check() const;
 };
 
 /// Prompt-based refinement of the base masks (src/refine, docs/refinement.md).
@@ -75,7 +75,7 @@ struct RefinementOptions {
   /// network misses the thin ends of cracks.
   bool ridge_tracking = true;
   refine::RidgeTrackOptions ridge;
-  void Check() const;
+  void check() const;
 };
 
 /// 3D measurement (src/measure): stations, multi-view combination, inventory.
@@ -84,7 +84,7 @@ struct MeasurementOptions {
   measure::InventoryOptions inventory; ///< section "inventory"
   /// [m] only cloud points this close to a crack-labelled point are used for the planes (0 = all)
   double cloud_crop_m = 0.05;
-  void Check() const;
+  void check() const;
 };
 
 /// The HTML report.
@@ -95,7 +95,7 @@ struct ReportOptions {
   double gt_match_radius_mm = 5.0;  ///< [mm] a measured station matches the nearest reference within this
   std::string gt_align = "se3";     ///< run frame -> ground truth: se3 (trajectory fit) | first (first pose)
   double gt_width_threshold_mm = 0.0;  ///< [mm] table 6 lists reference stations at least this wide
-  void Check() const;
+  void check() const;
 };
 
 struct PipelineOptions {
@@ -112,7 +112,7 @@ struct PipelineOptions {
   /// defaults are poor on the close-range slab, where most 2 cm neighbourhoods lie on one ring).
   static lio::LioOptions defaultOdometryOptions();
   /// Throws std::invalid_argument "section.field: reason".
-  void Check() const;
+  void check() const;
 };
 
 /// Reads a pipeline YAML over `base`; throws std::runtime_error naming the file and

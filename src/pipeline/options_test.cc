@@ -9,7 +9,7 @@ namespace {
 
 TEST(PipelineOptions, DefaultsPassCheck) {
   PipelineOptions o;
-  EXPECT_NO_THROW(o.Check());
+  EXPECT_NO_THROW(o.check());
   EXPECT_DOUBLE_EQ(o.odometry.map_voxel_m, 0.05);  // the pipeline's close-range defaults
 }
 

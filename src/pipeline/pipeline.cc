@@ -184,7 +184,7 @@ class Runner {
   Runner(const RunInputs& in, const PipelineOptions& o) : in_(in), o_(o), out_(in.out_dir) {}
 
   RunResult run() {
-    o_.Check();
+    o_.check();
     ensureDirectory(out_);
     const Stage from = in_.from.value_or(Stage::kOdometry);
     const Stage to = in_.to.value_or(Stage::kReport);
