@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 
 #include "app/commands.h"
 #include "bench_scenes/runner.h"
@@ -46,6 +47,14 @@ void printAggregate(const bench::Aggregate& a) {
               a.hairline_cracks, members.c_str());
 }
 
+struct BenchArgs {
+  std::string seeds, out, config, log_level = "info";
+  std::vector<std::string> presets, files, steps = {"simulate", "run", "collect"};
+  int jobs = 1;
+  std::uint64_t noise_seed = 1;
+  bool full = false, resimulate = false;
+};
+
 }  // namespace
 
 void addBenchCommand(CLI::App& app) {
@@ -54,55 +63,51 @@ void addBenchCommand(CLI::App& app) {
   auto* cmd = bench_cmd->add_subcommand(
       "scenes", "Simulate a family of scenes, run the pipeline on each with its ground truth (child processes), "
                 "aggregate the figures into DIR/bench.json, bench.csv, bench.html");
-  static std::string seeds, out, config, log_level = "info";
-  static std::vector<std::string> presets, files, steps = {"simulate", "run", "collect"};
-  static int jobs = 1;
-  static std::uint64_t noise_seed = 1;
-  static bool full = false, resimulate = false;
-  cmd->add_option("--seeds", seeds, "random-scene seeds: 1000-1019, 5, 1,3,7-9 (0-999 training/tuning, 1000+ evaluation)");
-  cmd->add_option("--preset", presets, "also (or instead) these preset scenes (configs/scenes), e.g. demo");
-  cmd->add_option("--scene", files, "also these scene YAML files")->check(CLI::ExistingFile);
-  cmd->add_option("--out", out, "output folder (scenes/<id>/{sim,run,log.txt}, bench.json/csv/html)")->required();
-  cmd->add_option("--jobs", jobs, "scenes at once")->check(CLI::PositiveNumber)->capture_default_str();
-  cmd->add_option("--stages", steps, "steps: simulate (cached), run, collect")
+  auto a = std::make_shared<BenchArgs>();
+  cmd->add_option("--seeds", a->seeds, "random-scene seeds: 1000-1019, 5, 1,3,7-9 (0-999 training/tuning, 1000+ evaluation)");
+  cmd->add_option("--preset", a->presets, "also (or instead) these preset scenes (configs/scenes), e.g. demo");
+  cmd->add_option("--scene", a->files, "also these scene YAML files")->check(CLI::ExistingFile);
+  cmd->add_option("--out", a->out, "output folder (scenes/<id>/{sim,run,log.txt}, bench.json/csv/html)")->required();
+  cmd->add_option("--jobs", a->jobs, "scenes at once")->check(CLI::PositiveNumber)->capture_default_str();
+  cmd->add_option("--stages", a->steps, "steps: simulate (cached), run, collect")
       ->delimiter(',')
       ->check(CLI::IsMember({"simulate", "run", "collect"}))
       ->capture_default_str();
-  cmd->add_flag("--full", full, "full-size random scenes (default: reduced; docs/benchmark.md)");
-  cmd->add_option("--config", config, "pipeline options YAML for every run")->check(CLI::ExistingFile);
-  cmd->add_option("--noise-seed", noise_seed, "sensor-noise seed of --preset / --scene scenes")->capture_default_str();
-  cmd->add_flag("--resimulate", resimulate, "simulate again even where a cached simulation matches");
-  cmd->add_option("--child-log-level", log_level, "--log-level of the child processes (their log.txt)")
+  cmd->add_flag("--full", a->full, "full-size random scenes (default: reduced; docs/benchmark.md)");
+  cmd->add_option("--config", a->config, "pipeline options YAML for every run")->check(CLI::ExistingFile);
+  cmd->add_option("--noise-seed", a->noise_seed, "sensor-noise seed of --preset / --scene scenes")->capture_default_str();
+  cmd->add_flag("--resimulate", a->resimulate, "simulate again even where a cached simulation matches");
+  cmd->add_option("--child-log-level", a->log_level, "--log-level of the child processes (their log.txt)")
       ->capture_default_str();
-  cmd->callback([] {
-    if (seeds.empty() && presets.empty() && files.empty())
+  cmd->callback([a] {
+    if (a->seeds.empty() && a->presets.empty() && a->files.empty())
       throw CLI::ValidationError("bench scenes", "give --seeds A-B and/or --preset NAME / --scene FILE");
     std::vector<std::uint64_t> seed_list;
-    if (!seeds.empty()) {
+    if (!a->seeds.empty()) {
       try {
-        seed_list = bench::parseSeedList(seeds);
+        seed_list = bench::parseSeedList(a->seeds);
       } catch (const std::invalid_argument& e) {
         throw CLI::ValidationError("--seeds", e.what());
       }
     }
     bench::BenchOptions o;
-    o.out_dir = out;
+    o.out_dir = a->out;
     std::error_code ec;
     o.exe = std::filesystem::read_symlink("/proc/self/exe", ec).string();
     if (ec) o.exe = "/proc/self/exe";
-    o.jobs = jobs;
-    o.full = full;
-    o.steps = steps;
-    o.config = config;
-    o.resimulate = resimulate;
-    o.log_level = log_level;
-    const auto scenes = bench::makeScenes(seed_list, presets, files, noise_seed);
-    spdlog::info("bench: {} scenes, {} at once, {} mode, into {}", scenes.size(), jobs, full ? "full" : "reduced", out);
+    o.jobs = a->jobs;
+    o.full = a->full;
+    o.steps = a->steps;
+    o.config = a->config;
+    o.resimulate = a->resimulate;
+    o.log_level = a->log_level;
+    const auto scenes = bench::makeScenes(seed_list, a->presets, a->files, a->noise_seed);
+    spdlog::info("bench: {} scenes, {} at once, {} mode, into {}", scenes.size(), a->jobs, a->full ? "full" : "reduced", a->out);
     const bench::BenchRun r = bench::runBench(scenes, o, printScene);
     std::printf("\n");
-    for (const auto& a : r.aggregates) printAggregate(a);
-    for (const auto& a : r.aggregates)
-      for (const auto& w : a.warnings) spdlog::warn("{}", w);
+    for (const auto& g : r.aggregates) printAggregate(g);
+    for (const auto& g : r.aggregates)
+      for (const auto& w : g.warnings) spdlog::warn("{}", w);
     std::printf("\n");
     for (const auto& f : r.outputs) std::printf("%s\n", f.c_str());
   });

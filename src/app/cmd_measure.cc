@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 
 #include "app/commands.h"
 #include "core/atomic_file.h"
@@ -97,7 +98,8 @@ void runWidthProfiles(const WidthProfilesArgs& a) {
 }  // namespace
 
 void addWidthProfilesCommand(CLI::App& app) {
-  static WidthProfilesArgs a;
+  auto args = std::make_shared<WidthProfilesArgs>();
+  auto& a = *args;
   auto* cmd = app.add_subcommand(
       "width-profiles",
       "Estimate crack widths from grey-level profiles (width-profiles CSV format) and compare with the gauge readings");
@@ -110,7 +112,7 @@ void addWidthProfilesCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--dip-extension", a.options.dip_extension, "[samples] added on each side")
       ->capture_default_str();
-  cmd->callback([] { runWidthProfiles(a); });
+  cmd->callback([args] { runWidthProfiles(*args); });
 }
 
 }  // namespace crackscan::app

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
 
 #include "app/commands.h"
 #include "core/atomic_file.h"
@@ -110,7 +111,8 @@ void runMeasure(MeasureArgs& a) {
 }  // namespace
 
 void addMeasureCommand(CLI::App& app) {
-  static MeasureArgs a;
+  auto args = std::make_shared<MeasureArgs>();
+  auto& a = *args;
   auto& st = a.o.stations;
   auto* cmd = app.add_subcommand("measure", "Measure crack widths at stations along every crack in 3D; crack inventory");
   cmd->add_option("--cloud", a.cloud, "semantic cloud (fused .ply/.pcd: x y z [nx ny nz] crack_label)")
@@ -159,7 +161,7 @@ void addMeasureCommand(CLI::App& app) {
   cmd->add_option("--min-length-mm", a.o.inventory.min_length_mm, "[mm] shorter cracks are dropped")
       ->capture_default_str();
   cmd->add_flag("--json", a.json, "print the summary as JSON on stdout");
-  cmd->callback([] { runMeasure(a); });
+  cmd->callback([args] { runMeasure(*args); });
 }
 
 }  // namespace crackscan::app

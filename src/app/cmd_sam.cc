@@ -1,10 +1,12 @@
-// `crackscan sam predict|make-random`: Segment Anything / MobileSAM from the official checkpoints.
+// `crackscan sam predict`: Segment Anything / MobileSAM from the official checkpoints
+// (`sam make-random` in cmd_sam_random.cc).
 #include <opencv2/imgcodecs.hpp>
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
 #include <filesystem>
+#include <memory>
 #include <sstream>
 
 #include "app/commands.h"
@@ -17,6 +19,8 @@
 
 namespace crackscan::app {
 
+void addSamMakeRandomCommand(CLI::App& sam);  // cmd_sam_random.cc
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -27,10 +31,6 @@ struct SamPredictArgs {
   int threads = 0;
 };
 
-struct SamRandomArgs {
-  std::string model = "vit_b", out;
-  uint64_t seed = 0;
-};
 
 // "x,y,label;x,y,label" (label 1 = foreground, 0 = background).
 std::vector<sam::SamPoint> parsePoints(const std::string& s) {
@@ -130,16 +130,6 @@ void runPredict(const SamPredictArgs& a) {
   std::printf(", best %d; encoder %.2f s\n", best, t_enc);
 }
 
-void runMakeRandom(const SamRandomArgs& a) {
-  const auto t0 = std::chrono::steady_clock::now();
-  sam::Sam net = sam::randomSam(sam::samConfigFor(a.model), a.seed);
-  const sam::StateDict sd = sam::samStateDict(*net);
-  sam::writeStateDict(a.out, sd);
-  std::printf("%s: random %s checkpoint, %zu tensors, %lld parameters, seed %llu (%.1f s)\n", a.out.c_str(),
-              a.model.c_str(), sd.size(), static_cast<long long>(sam::parameterCount(*net)),
-              static_cast<unsigned long long>(a.seed), secondsSince(t0));
-}
-
 }  // namespace
 
 void addSamCommand(CLI::App& app) {
@@ -147,7 +137,8 @@ void addSamCommand(CLI::App& app) {
   sam->require_subcommand(1);
   const auto models = CLI::IsMember({"vit_b", "vit_l", "vit_h", "vit_t"});
 
-  static SamPredictArgs p;
+  auto args = std::make_shared<SamPredictArgs>();
+  auto& p = *args;
   auto* pr = sam->add_subcommand("predict", "Masks for point prompts on one image");
   pr->add_option("--checkpoint", p.checkpoint, "sam_vit_b_01ec64.pth, ..., mobile_sam.pt (or sam make-random)")
       ->required()
@@ -162,14 +153,9 @@ void addSamCommand(CLI::App& app) {
   pr->add_option("--out", p.out, "output folder: mask.png, low_res_logits.npy, iou_predictions.npy, "
                                  "image_embedding.npy, result.json")
       ->required();
-  pr->callback([] { runPredict(p); });
+  pr->callback([args] { runPredict(*args); });
 
-  static SamRandomArgs r;
-  auto* mr = sam->add_subcommand("make-random", "Write a random-weight checkpoint in the official key layout");
-  mr->add_option("--model", r.model, "vit_b | vit_l | vit_h | vit_t")->check(models)->capture_default_str();
-  mr->add_option("--out", r.out, "output .pth file")->required();
-  mr->add_option("--seed", r.seed, "random seed")->capture_default_str();
-  mr->callback([] { runMakeRandom(r); });
+  addSamMakeRandomCommand(*sam);
 }
 
 }  // namespace crackscan::app

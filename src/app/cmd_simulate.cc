@@ -1,11 +1,11 @@
 // `crackscan simulate`: parse options, run sim::simulate, print the summary.
-// `crackscan scene random`: write a random inspection scene (sim/random_scene.h) as YAML.
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <optional>
 
 #include "app/commands.h"
@@ -104,7 +104,8 @@ sim::SimulationSummary run(const sim::SceneSpec& spec, const SimArgs& a) {
 
 void addSimulateCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("simulate", "Simulate a handheld recording of a scene, with ground truth");
-  static SimArgs a;
+  auto args = std::make_shared<SimArgs>();
+  auto& a = *args;
   auto* scene = cmd->add_option("--scene", a.scene_file, "scene YAML (docs/scene-format.md)")->check(CLI::ExistingFile);
   auto* preset = cmd->add_option("--preset", a.preset, "preset name under configs/scenes (walkway-slab, block, demo)");
   auto* random = cmd->add_option("--random", a.random_seed,
@@ -127,7 +128,8 @@ void addSimulateCommand(CLI::App& app) {
   cmd->add_flag("--coverage-masks", a.coverage_masks,
                 "also write masks_coverage/: per pixel the fraction of supersamples on a crack (0..255)");
   cmd->add_flag("--json", a.json, "print the summary as JSON");
-  cmd->callback([] {
+  cmd->callback([args] {
+    SimArgs a = *args;
     if (a.full && !a.random_seed) throw CLI::ValidationError("--full", "only applies to --random SEED");
     if (a.random_seed) {
       sim::RandomSceneOptions ro;
@@ -146,42 +148,8 @@ void addSimulateCommand(CLI::App& app) {
     const sim::SceneSpec spec = a.scene_file.empty() ? sim::presetScene(a.preset) : sim::loadSceneSpec(a.scene_file);
     printSummary(run(spec, a), a.json, a.out);
   });
-
-  // `crackscan scene random`: the scene file alone (to inspect, edit or commit).
-  auto* scene_cmd = app.add_subcommand("scene", "Scene files: write a random inspection scene");
-  scene_cmd->require_subcommand(1);
-  auto* rnd = scene_cmd->add_subcommand("random", "Write random inspection scene SEED as YAML (docs/scene-format.md)");
-  struct RandomArgs {
-    std::uint64_t seed = 0;
-    std::string member, out;
-    bool full = false;
-  };
-  static RandomArgs r;
-  rnd->add_option("--seed", r.seed, "scene seed (0-999 training/tuning, 1000+ evaluation only)")->required();
-  std::string members;
-  for (auto t : sim::allMemberTypes()) members += (members.empty() ? "" : ", ") + sim::toString(t);
-  rnd->add_option("--member", r.member, "member type (" + members + "); default: drawn from the seed (seed % 6)");
-  rnd->add_flag("--full", r.full, "full recording settings (5 Hz, full resolution, longer path), not reduced");
-  rnd->add_option("--out", r.out, "scene YAML to write")->required();
-  rnd->callback([] {
-    sim::RandomSceneOptions ro;
-    ro.reduced = !r.full;
-    if (!r.member.empty()) {
-      try {
-        ro.member = sim::parseMemberType(r.member);
-      } catch (const std::invalid_argument& e) {
-        throw CLI::ValidationError("--member", e.what());
-      }
-    }
-    const sim::SceneSpec spec = sim::randomScene(r.seed, ro);
-    sim::saveSceneSpec(spec, r.out);
-    std::cout << "wrote " << r.out << " (" << spec.name << ": " << spec.primitives.size() << " primitives, "
-              << spec.cracks.size() << " cracks, " << spec.distractors.size() << " look-alikes, "
-              << spec.trajectory.duration_s << " s"
-              << (sim::isEvaluationSeed(r.seed) ? "; evaluation seed: do not tune on it" : "") << ")\n";
-  });
 }
 
-// `crackscan demo` (simulate + the whole pipeline) lives in cmd_run.cc.
+// `crackscan scene random` lives in cmd_scene.cc, `crackscan demo` (simulate + the whole pipeline) in cmd_run.cc.
 
 }  // namespace crackscan::app

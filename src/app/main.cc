@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "crackscan 0.1.0");
 
   crackscan::app::addSimulateCommand(app);
+  crackscan::app::addSceneCommand(app);
   crackscan::app::addDemoCommand(app);
   crackscan::app::addRunCommand(app);
   crackscan::app::addInspectCommand(app);
@@ -34,10 +35,14 @@ int main(int argc, char** argv) {
   crackscan::app::addSamCommand(app);
 #endif
   crackscan::app::addOdometryCommand(app);
+  crackscan::app::addEvalTrajectoryCommand(app);
   crackscan::app::addWidthProfilesCommand(app);
   crackscan::app::addMeasureCommand(app);
   crackscan::app::addFuseCommand(app);
+  crackscan::app::addEvalSemanticCommand(app);
+  crackscan::app::addEvalProjectionCommand(app);
   crackscan::app::addCleanCommand(app);
+  crackscan::app::addEvalCloudCommand(app);
   crackscan::app::addBenchCommand(app);
 
   for (int i = 0; i < argc; ++i) {

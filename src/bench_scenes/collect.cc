@@ -256,9 +256,9 @@ std::pair<std::string, std::string> failureFromRun(const std::string& run_dir, c
   } catch (const std::exception&) {
   }
   stage = "after report";  // every stage recorded: it failed while printing its tables
-  // Nothing recorded and no stage started ("[1/8] odometry" in the log): the run failed reading its
+  // Nothing recorded and no stage started ("[1/N] odometry" in the log): the run failed reading its
   // options or inputs.
-  if (done.empty() && log_text.find("[1/8] ") == std::string::npos) return {"setup", lastErrorLine(log_text)};
+  if (done.empty() && log_text.find("] [1/") == std::string::npos) return {"setup", lastErrorLine(log_text)};
   for (pipeline::Stage s : pipeline::allStages())
     if (!done.count(pipeline::toString(s))) {
       stage = pipeline::toString(s);

@@ -38,7 +38,7 @@ struct LidarCameraOptions {
   /// - kReferenceAndEveryPose: also once at the reference pose (the guess) with all points, before
   ///   the random subset is drawn (occlusion depends only on the camera centre, so a guess a few
   ///   cm off is enough): the sparse subset alone lets background points show through a surface.
-  /// A test at the reference alone was tried (session 6): its visible set stays tied to the guess,
+  /// A test at the reference alone was tried: its visible set stays tied to the guess,
   /// and 3 of 8 simulated walkway trials stopped 0.5-7 deg away.
   enum class Occlusion { kNone, kEveryPose, kReferenceAndEveryPose };
   Occlusion occlusion = Occlusion::kReferenceAndEveryPose;

@@ -6,6 +6,8 @@
 #include <string>
 #include <unordered_map>
 
+#include "core/voxel_key.h"
+
 namespace crackscan::calib {
 
 void MapFrameOptions::check() const {
@@ -60,10 +62,6 @@ std::vector<CalibFrame> buildMapFrames(const io::Recording& rec, const Trajector
     CalibFrame f;
     f.name = "image@" + std::to_string(toSeconds(img.stamp)) + "s";
     f.image = img.image;
-    auto key = [&](const Vec3& p) {
-      const auto q = [&](double v) { return static_cast<std::int64_t>(std::floor(v / o.voxel_m)) & 0x1fffff; };
-      return (q(p.x()) << 42) | (q(p.y()) << 21) | q(p.z());
-    };
     for (const LidarScan& s : rec.scans) {
       if (s.stamp + fromSeconds(0.2) < t_img - window || s.stamp > t_img + window) continue;
       const auto T_scan = lidarPose(s.stamp);
@@ -76,7 +74,7 @@ std::vector<CalibFrame> buildMapFrames(const io::Recording& rec, const Trajector
         if (!T_wl) continue;
         const Vec3 q = T_lidarimg_world * (*T_wl * p);
         if (o.voxel_m > 0) {
-          Acc& a = voxels[key(q)];
+          Acc& a = voxels[voxelKeyOf(q, o.voxel_m)];
           a.p += q, a.i += lp.intensity, ++a.n;
         } else {
           f.points_lidar.push_back(q.cast<float>());

@@ -3,13 +3,9 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <stdexcept>
-
-#include "io/pcd.h"
 
 namespace crackscan::calib {
 namespace fs = std::filesystem;
@@ -43,35 +39,6 @@ std::vector<double> matrixData(const nlohmann::json& p, const std::string& field
       v.push_back(row.get<double>());
   }
   return v;
-}
-
-/// LZF decompression (liblzf format: literal runs ctrl < 32, back references otherwise).
-std::vector<char> lzfDecompress(const char* in, std::size_t n_in, std::size_t n_out, const std::string& path) {
-  std::vector<char> out(n_out);
-  std::size_t ip = 0, op = 0;
-  auto bad = [&] { return std::runtime_error(path + ": corrupt binary_compressed data"); };
-  while (ip < n_in) {
-    const unsigned ctrl = static_cast<unsigned char>(in[ip++]);
-    if (ctrl < 32) {
-      const std::size_t len = ctrl + 1;
-      if (op + len > n_out || ip + len > n_in) throw bad();
-      std::memcpy(&out[op], in + ip, len);
-      op += len, ip += len;
-    } else {
-      std::size_t len = ctrl >> 5;
-      if (len == 7) {
-        if (ip >= n_in) throw bad();
-        len += static_cast<unsigned char>(in[ip++]);
-      }
-      if (ip >= n_in) throw bad();
-      const std::size_t back = ((ctrl & 0x1f) << 8) + static_cast<unsigned char>(in[ip++]) + 1;
-      len += 2;
-      if (back > op || op + len > n_out) throw bad();
-      for (std::size_t k = 0; k < len; ++k, ++op) out[op] = out[op - back];  // may overlap
-    }
-  }
-  if (op != n_out) throw bad();
-  return out;
 }
 
 }  // namespace
@@ -148,73 +115,6 @@ PjlabSample loadPjlabDir(const std::string& dir) {
     s.calib.camera.height = img.rows;
   }
   return s;
-}
-
-io::PointCloud readPcdAnyFormat(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(path + ": cannot open");
-  std::vector<std::string> names, types;
-  std::vector<int> sizes, counts;
-  std::size_t points = 0;
-  std::string line, data;
-  while (std::getline(in, line)) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    std::istringstream ls(line);
-    std::string key;
-    ls >> key;
-    if (key == "FIELDS") for (std::string v; ls >> v;) names.push_back(v);
-    else if (key == "SIZE") for (int v; ls >> v;) sizes.push_back(v);
-    else if (key == "TYPE") for (std::string v; ls >> v;) types.push_back(v);
-    else if (key == "COUNT") for (int v; ls >> v;) counts.push_back(v);
-    else if (key == "POINTS") ls >> points;
-    else if (key == "DATA") {
-      ls >> data;
-      break;
-    }
-  }
-  if (data != "binary_compressed") return io::readPcd(path);
-  if (counts.empty()) counts.assign(names.size(), 1);
-  if (sizes.size() != names.size() || types.size() != names.size() || counts.size() != names.size())
-    throw std::runtime_error(path + ": FIELDS/SIZE/TYPE/COUNT lengths differ");
-  std::uint32_t nc = 0, nu = 0;
-  in.read(reinterpret_cast<char*>(&nc), 4);
-  in.read(reinterpret_cast<char*>(&nu), 4);
-  std::vector<char> comp(nc);
-  in.read(comp.data(), nc);
-  if (!in) throw std::runtime_error(path + ": truncated binary_compressed data");
-  const std::vector<char> raw = lzfDecompress(comp.data(), nc, nu, path);
-  // Field-major layout: all values of field 0, then field 1, ...
-  std::size_t expect = 0;
-  for (std::size_t f = 0; f < names.size(); ++f) expect += static_cast<std::size_t>(sizes[f]) * counts[f] * points;
-  if (expect != raw.size()) throw std::runtime_error(path + ": decompressed size does not match POINTS x SIZE");
-  io::PointCloud cloud;
-  cloud.xyz.assign(points, Eigen::Vector3f::Zero());
-  std::size_t off = 0;
-  for (std::size_t f = 0; f < names.size(); ++f) {
-    const int sz = sizes[f], cnt = counts[f];
-    std::vector<double> vals(points);
-    for (std::size_t i = 0; i < points; ++i) {
-      const char* p = &raw[off + i * sz * cnt];
-      double v = 0;
-      const char t = types[f][0];
-      if (t == 'F' && sz == 4) { float x; std::memcpy(&x, p, 4); v = x; }
-      else if (t == 'F' && sz == 8) { double x; std::memcpy(&x, p, 8); v = x; }
-      else if (t == 'U' && sz == 1) v = static_cast<unsigned char>(*p);
-      else if (t == 'U' && sz == 2) { std::uint16_t x; std::memcpy(&x, p, 2); v = x; }
-      else if (t == 'U' && sz == 4) { std::uint32_t x; std::memcpy(&x, p, 4); v = x; }
-      else if (t == 'I' && sz == 1) v = static_cast<signed char>(*p);
-      else if (t == 'I' && sz == 2) { std::int16_t x; std::memcpy(&x, p, 2); v = x; }
-      else if (t == 'I' && sz == 4) { std::int32_t x; std::memcpy(&x, p, 4); v = x; }
-      else throw std::runtime_error(path + ": field '" + names[f] + "' has unsupported TYPE/SIZE");
-      vals[i] = v;
-    }
-    off += static_cast<std::size_t>(sz) * cnt * points;
-    if (names[f] == "x") for (std::size_t i = 0; i < points; ++i) cloud.xyz[i].x() = static_cast<float>(vals[i]);
-    else if (names[f] == "y") for (std::size_t i = 0; i < points; ++i) cloud.xyz[i].y() = static_cast<float>(vals[i]);
-    else if (names[f] == "z") for (std::size_t i = 0; i < points; ++i) cloud.xyz[i].z() = static_cast<float>(vals[i]);
-    else cloud.setField(names[f], std::move(vals));
-  }
-  return cloud;
 }
 
 }  // namespace crackscan::calib

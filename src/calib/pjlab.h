@@ -28,8 +28,4 @@ struct PjlabSample {
 /// image's size wins (K kept) and a warning says so. Throws naming the missing file.
 PjlabSample loadPjlabDir(const std::string& dir);
 
-/// PCD reader that also understands DATA binary_compressed (LZF, field-major), which the
-/// auto_calib sample uses; other files go through io::readPcd.
-io::PointCloud readPcdAnyFormat(const std::string& path);
-
 }  // namespace crackscan::calib

@@ -15,6 +15,10 @@
 #include <thread>
 #include <unordered_map>
 
+#include "cloud/crop.h"
+#include "cloud/voxel.h"
+#include "core/voxel_key.h"
+
 namespace crackscan::cloud {
 namespace {
 
@@ -28,17 +32,25 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr toPcl(const io::PointCloud& c) {
 }  // namespace
 
 void CleanOptions::check() const {
-  if (crop_box && (crop_box->min.array() > crop_box->max.array()).any())
-    throw std::invalid_argument("CleanOptions.crop_box: min must not exceed max");
-  if (!crop_path.empty() && !(crop_path_radius > 0))
-    throw std::invalid_argument("CleanOptions.crop_path_radius must be > 0");
-  if (sor_k < 0) throw std::invalid_argument("CleanOptions.sor_k must be >= 0 (0 = off)");
-  if (!(sor_std_ratio > 0)) throw std::invalid_argument("CleanOptions.sor_std_ratio must be > 0");
-  if (mls && !(mls_radius > 0)) throw std::invalid_argument("CleanOptions.mls_radius must be > 0");
-  if (mls && (mls_order < 0 || mls_order > 4)) throw std::invalid_argument("CleanOptions.mls_order must be in 0..4");
-  if (voxel_size < 0) throw std::invalid_argument("CleanOptions.voxel_size must be >= 0");
-  if (normal_k < 3) throw std::invalid_argument("CleanOptions.normal_k must be >= 3");
-  if (threads < 0) throw std::invalid_argument("CleanOptions.threads must be >= 0 (0 = all cores)");
+  auto require = [](bool ok, const char* field, const std::string& why) {
+    if (!ok) throw std::invalid_argument(std::string(field) + ": " + why);
+  };
+  require(crop == "none" || crop == "view" || crop == "path" || crop == "box", "crop",
+          "must be view, path, box or none, got '" + crop + "'");
+  require(view_max_depth_m > 0.1, "view_max_depth_m", "must be > 0.1 [m]");
+  require(crop_path_radius_m > 0, "crop_path_radius_m", "must be > 0 [m]");
+  if (crop == "box") {
+    require(crop_box.size() == 6, "crop_box", "needs 6 numbers xmin ymin zmin xmax ymax zmax [m]");
+    for (int i = 0; i < 3; ++i) require(crop_box[i] <= crop_box[i + 3], "crop_box", "min must not exceed max");
+  }
+  require(pre_voxel_m >= 0, "pre_voxel_m", "must be >= 0 [m] (0 = off)");
+  require(sor_k >= 0, "sor_k", "must be >= 0 (0 = off)");
+  require(sor_std_ratio > 0, "sor_std_ratio", "must be > 0");
+  require(!mls || mls_radius_m > 0, "mls_radius_m", "must be > 0 [m]");
+  require(!mls || (mls_order >= 0 && mls_order <= 4), "mls_order", "must be in 0..4");
+  require(voxel_m >= 0, "voxel_m", "must be >= 0 [m]");
+  require(normal_k >= 3, "normal_k", "must be >= 3");
+  require(threads >= 0, "threads", "must be >= 0 (0 = all cores)");
 }
 
 io::PointCloud selectPoints(const io::PointCloud& c, const std::vector<int>& idx) {
@@ -55,36 +67,54 @@ io::PointCloud selectPoints(const io::PointCloud& c, const std::vector<int>& idx
   return out;
 }
 
-CleanResult cleanCloud(const io::PointCloud& input, const CleanOptions& o) {
+CleanResult cleanCloud(const io::PointCloud& input, const CleanOptions& o, const CameraTrack* track) {
   o.check();
-  const auto t0 = std::chrono::steady_clock::now();
+  if (o.needsTrajectory() && !track)
+    throw std::invalid_argument("crop: " + o.crop + " needs the trajectory and the calibration (or crop none / box)");
+  using Clock = std::chrono::steady_clock;
+  const auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+  auto t0 = Clock::now();
   CleanResult r;
   r.input_points = input.size();
 
-  // 1. Crop (box, then distance to the camera/rig path, via a kd-tree over the path samples).
+  // 1. The view crop first (cheap per point), so the voxel thinning runs on what is kept.
+  io::PointCloud cur = o.crop == "view"
+                           ? cropToView(input, track->T_world_imu, track->calibration, o.view_max_depth_m)
+                           : input;
+  r.after_view_crop = cur.size();
+  if (o.pre_voxel_m > 0) cur = voxelThin(cur, o.pre_voxel_m);
+  r.after_pre_voxel = cur.size();
+  r.crop_voxel_s = since(t0);
+  t0 = Clock::now();
+
+  // 2. Box, or distance to the camera path (a kd-tree over the path samples).
+  std::vector<Vec3> crop_path;
+  if (o.crop == "path") crop_path = cameraPath(track->T_world_imu, track->calibration);
+  const bool box = o.crop == "box";
+  const Eigen::Vector3d box_min = box ? Eigen::Vector3d(o.crop_box[0], o.crop_box[1], o.crop_box[2]) : Eigen::Vector3d::Zero();
+  const Eigen::Vector3d box_max = box ? Eigen::Vector3d(o.crop_box[3], o.crop_box[4], o.crop_box[5]) : Eigen::Vector3d::Zero();
   std::vector<int> keep;
-  keep.reserve(input.size());
+  keep.reserve(cur.size());
   pcl::KdTreeFLANN<pcl::PointXYZ> path_tree;
-  if (!o.crop_path.empty()) {
+  if (!crop_path.empty()) {
     auto path = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-    for (const auto& p : o.crop_path) path->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+    for (const auto& p : crop_path) path->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
     path_tree.setInputCloud(path);
   }
   std::vector<int> nn(1);
   std::vector<float> nd(1);
-  for (std::size_t i = 0; i < input.size(); ++i) {
-    const auto& p = input.xyz[i];
+  for (std::size_t i = 0; i < cur.size(); ++i) {
+    const auto& p = cur.xyz[i];
     if (!p.allFinite()) continue;
-    if (o.crop_box && ((p.cast<double>().array() < o.crop_box->min.array()).any() ||
-                       (p.cast<double>().array() > o.crop_box->max.array()).any()))
+    if (box && ((p.cast<double>().array() < box_min.array()).any() || (p.cast<double>().array() > box_max.array()).any()))
       continue;
-    if (!o.crop_path.empty()) {
+    if (!crop_path.empty()) {
       path_tree.nearestKSearch(pcl::PointXYZ(p.x(), p.y(), p.z()), 1, nn, nd);
-      if (nd[0] > o.crop_path_radius * o.crop_path_radius) continue;
+      if (nd[0] > o.crop_path_radius_m * o.crop_path_radius_m) continue;
     }
     keep.push_back(static_cast<int>(i));
   }
-  io::PointCloud cur = selectPoints(input, keep);
+  cur = selectPoints(cur, keep);
   r.after_crop = cur.size();
 
   // 2. Statistical Outlier Removal.
@@ -106,7 +136,7 @@ CleanResult cleanCloud(const io::PointCloud& input, const CleanOptions& o) {
     auto src = toPcl(cur);
     mls.setInputCloud(src);
     mls.setSearchMethod(pcl::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
-    mls.setSearchRadius(o.mls_radius);
+    mls.setSearchRadius(o.mls_radius_m);
     mls.setPolynomialOrder(o.mls_order);
     mls.setComputeNormals(true);
     mls.setProjectionMethod(pcl::MLSResult::ORTHOGONAL);
@@ -150,16 +180,11 @@ CleanResult cleanCloud(const io::PointCloud& input, const CleanOptions& o) {
   r.after_mls = cur.size();
 
   // 4. Voxel thinning: keep the point closest to each voxel's centroid (so fields stay real samples).
-  if (o.voxel_size > 0 && cur.size() > 0) {
+  if (o.voxel_m > 0 && cur.size() > 0) {
     struct Cell { Eigen::Vector3d sum = Eigen::Vector3d::Zero(); int n = 0; std::vector<int> members; };
     std::unordered_map<std::uint64_t, Cell> cells;
-    auto key = [&](const Eigen::Vector3f& p) {
-      const auto q = (p.cast<double>() / o.voxel_size).array().floor().cast<std::int64_t>();
-      return (static_cast<std::uint64_t>(q.x() & 0x1FFFFF) << 42) | (static_cast<std::uint64_t>(q.y() & 0x1FFFFF) << 21) |
-             static_cast<std::uint64_t>(q.z() & 0x1FFFFF);
-    };
     for (std::size_t i = 0; i < cur.size(); ++i) {
-      auto& c = cells[key(cur.xyz[i])];
+      auto& c = cells[voxelKeyOf(cur.xyz[i].cast<double>(), o.voxel_m)];
       c.sum += cur.xyz[i].cast<double>();
       ++c.n;
       c.members.push_back(static_cast<int>(i));
@@ -190,7 +215,7 @@ CleanResult cleanCloud(const io::PointCloud& input, const CleanOptions& o) {
     cur.setField("nz", nz);
   }
   r.cloud = std::move(cur);
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.seconds = since(t0);
   return r;
 }
 

@@ -38,10 +38,17 @@ double rmsPlaneResidual(const io::PointCloud& c) {
   return std::sqrt(s / c.size());
 }
 
+// SOR / MLS / voxel on the input as it is (no crop, no pre-thinning).
+CleanOptions plain() {
+  CleanOptions o;
+  o.crop = "none";
+  o.pre_voxel_m = 0;
+  return o;
+}
+
 TEST(Clean, SorRemovesOutliersAndMlsSmooths) {
   const auto in = noisyPlane(20000, 200);
-  CleanOptions o;
-  o.mls_radius = 0.02;
+  CleanOptions o = plain();
   const auto r = cleanCloud(in, o);
   EXPECT_EQ(r.input_points, 20200u);
   EXPECT_LT(r.after_sor, 20100u);
@@ -65,8 +72,7 @@ TEST(Clean, SorRemovesOutliersAndMlsSmooths) {
 TEST(Clean, MultiThreadedMlsKeepsTheInputOrder) {
   // MLS threads append in thread order; the output must still follow the input (reproducible).
   const auto in = noisyPlane(20000, 0);
-  CleanOptions o;
-  o.mls_radius = 0.02;
+  CleanOptions o = plain();
   o.sor_k = 0;
   o.threads = 2;
   const auto a = cleanCloud(in, o), b = cleanCloud(in, o);
@@ -78,39 +84,62 @@ TEST(Clean, MultiThreadedMlsKeepsTheInputOrder) {
 
 TEST(Clean, CropBoxPathAndVoxel) {
   const auto in = noisyPlane(5000, 0);
-  CleanOptions o;
-  o.crop_box = CropBox{Eigen::Vector3d(0, 0, -1), Eigen::Vector3d(0.3, 0.4, 1)};
+  CleanOptions o = plain();
+  o.crop = "box";
+  o.crop_box = {0, 0, -1, 0.3, 0.4, 1};
   o.sor_k = 0;
   o.mls = false;
-  o.voxel_size = 0.05;
+  o.voxel_m = 0.05;
   const auto r = cleanCloud(in, o);
   EXPECT_NEAR(static_cast<double>(r.after_crop) / 5000, 0.5, 0.05);
   EXPECT_LE(r.after_voxel, 6u * 8u + 8u);
   for (const auto& p : r.cloud.xyz) EXPECT_LE(p.x(), 0.3f);
   EXPECT_TRUE(r.cloud.has("nx"));
 
-  CleanOptions path;
+  // The camera path: one pose at the origin (identity calibration).
+  CleanOptions path = plain();
+  path.crop = "path";
   path.sor_k = 0;
   path.mls = false;
-  path.crop_path = {Vec3(0, 0, 0)};
-  path.crop_path_radius = 0.2;
-  const auto rp = cleanCloud(in, path);
+  path.crop_path_radius_m = 0.2;
+  EXPECT_THROW(cleanCloud(in, path), std::invalid_argument);  // no trajectory
+  CameraTrack track;
+  track.T_world_imu = Trajectory({{0, Pose::Identity()}});
+  const auto rp = cleanCloud(in, path, &track);
+  EXPECT_GT(rp.cloud.size(), 0u);
   for (const auto& p : rp.cloud.xyz) EXPECT_LE(p.norm(), 0.2f + 1e-6f);
 }
 
 TEST(Clean, DegenerateInputsAndBadOptions) {
-  const auto r = cleanCloud(io::PointCloud{}, CleanOptions{});
+  const auto r = cleanCloud(io::PointCloud{}, plain());
   EXPECT_EQ(r.cloud.size(), 0u);
-  CleanOptions bad;
-  bad.mls_radius = 0;
+  CleanOptions bad = plain();
+  bad.mls_radius_m = 0;
   EXPECT_THROW(cleanCloud(io::PointCloud{}, bad), std::invalid_argument);
   io::PointCloud nan;
   nan.xyz.emplace_back(std::nanf(""), 0.f, 0.f);
   nan.xyz.emplace_back(0.f, 0.f, 0.f);
-  CleanOptions o;
+  CleanOptions o = plain();
   o.sor_k = 0;
   o.mls = false;
   EXPECT_EQ(cleanCloud(nan, o).after_crop, 1u);
+  bad = plain();
+  bad.crop = "sphere";
+  try {
+    bad.check();
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("crop"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Clean, DefaultsAreThePipelines) {
+  const CleanOptions o;  // `crackscan clean` and `crackscan run` share these
+  EXPECT_EQ(o.crop, "view");
+  EXPECT_DOUBLE_EQ(o.pre_voxel_m, 0.003);
+  EXPECT_DOUBLE_EQ(o.mls_radius_m, 0.02);
+  EXPECT_DOUBLE_EQ(o.view_max_depth_m, 1.5);
+  EXPECT_DOUBLE_EQ(o.crop_path_radius_m, 1.0);
 }
 
 }  // namespace

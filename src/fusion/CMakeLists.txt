@@ -14,16 +14,3 @@ target_link_libraries(crackscan_fusion PRIVATE crackscan_qhull)
 crackscan_add_test(fusion_test
   SOURCES fusion_test.cc visibility_test.cc eval_test.cc projection_check_test.cc
   DEPS crackscan_fusion opencv_imgcodecs)
-
-if(CRACKSCAN_BUILD_BENCHMARKS)
-  # Point-view visibility tests per second, HPR and z-buffer.
-  add_executable(fusion_bench fusion_bench.cc)
-  target_link_libraries(fusion_bench PRIVATE crackscan_fusion)
-  crackscan_set_warnings(fusion_bench)
-endif()
-if(CRACKSCAN_BUILD_BENCHMARKS)
-  # Evaluation helper: clouds on the simulator's true surfaces / from its LiDAR with GT poses.
-  add_executable(fusion_gt_cloud gt_cloud_tool.cc)
-  target_link_libraries(fusion_gt_cloud PRIVATE crackscan_fusion nlohmann_json::nlohmann_json)
-  crackscan_set_warnings(fusion_gt_cloud)
-endif()

@@ -12,6 +12,7 @@
 #include <stdexcept>
 
 #include "core/atomic_file.h"
+#include "core/pose_json.h"
 #include "fusion/normals.h"
 
 namespace crackscan::fusion {
@@ -21,12 +22,6 @@ namespace {
 bool isImageExt(std::string ext) {
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
   return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".tif" || ext == ".tiff" || ext == ".bmp";
-}
-
-nlohmann::json poseJson(const Pose& T) {
-  const Quat q(T.linear());
-  const Vec3 t = T.translation();
-  return {{"t", {t.x(), t.y(), t.z()}}, {"q_xyzw", {q.x(), q.y(), q.z(), q.w()}}};
 }
 
 }  // namespace
@@ -253,7 +248,7 @@ void writeImagesJson(const FusionRun& run, const std::string& path) {
                      {"visible_points", r.visible_points},
                      {"mask", r.mask},
                      {"seconds", r.seconds}};
-    if (r.has_pose) e["T_world_camera"] = poseJson(r.T_world_camera);
+    if (r.has_pose) e["T_world_camera"] = poseToJson(r.T_world_camera);
     arr.push_back(std::move(e));
   }
   j["images"] = std::move(arr);

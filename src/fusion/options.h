@@ -11,6 +11,7 @@ enum class VisibilityMethod { kHpr, kZBuffer };
 std::string toString(VisibilityMethod m);
 /// Accepts "hpr" and "zbuffer"; throws std::invalid_argument otherwise.
 VisibilityMethod visibilityMethodFromString(const std::string& s);
+inline void parseOption(const std::string& s, VisibilityMethod& m) { m = visibilityMethodFromString(s); }
 
 struct FusionOptions {
   // Frustum.
@@ -68,6 +69,33 @@ struct FusionOptions {
   void check() const;
 };
 
+/// The YAML keys of FusionOptions (core/field_visitor.h).
+template <class V>
+void visitFields(FusionOptions& o, V& v) {
+  v("min_depth_m", o.min_depth_m, "[m] frustum near limit");
+  v("max_depth_m", o.max_depth_m, "[m] frustum far limit");
+  v("image_border_px", o.image_border_px, "[px] margin inside the image");
+  v("visibility", o.visibility, "zbuffer | hpr");
+  v("hpr_gamma", o.hpr_gamma, "HPR radius R = max|p| 10^gamma");
+  v("zbuffer_scale", o.zbuffer_scale, "buffer / image resolution (0 = automatic)");
+  v("zbuffer_cells_per_spacing", o.zbuffer_cells_per_spacing, "automatic scale: cells per point spacing");
+  v("zbuffer_splat_px", o.zbuffer_splat_px, "[buffer px] splat radius");
+  v("zbuffer_tolerance_m", o.zbuffer_tolerance_m, "[m] depth tolerance");
+  v("zbuffer_tolerance_rel", o.zbuffer_tolerance_rel, "relative depth tolerance");
+  v("max_incidence_deg", o.max_incidence_deg, "[deg] ignore more oblique views (90 = off)");
+  v("back_face_culling", o.back_face_culling, "ignore views from behind the surface (normals oriented to the LiDAR)");
+  v("back_face_tolerance", o.back_face_tolerance, "cosine: n.ray above this is back-facing");
+  v("normals_outward", o.normals_outward, "the cleaned cloud's normals already point out of the surface");
+  v("lambda1", o.lambda1, "weight of S1 = cos(angle to the optical axis)");
+  v("lambda2", o.lambda2, "weight of S2 = exp(-(d - d0)^2 / 2 sigma^2)");
+  v("ideal_distance_m", o.ideal_distance_m, "[m] d0");
+  v("distance_sigma_m", o.distance_sigma_m, "[m] sigma");
+  v("top_views", o.top_views, "views kept per point");
+  v("incidence_weight_power", o.incidence_weight_power, "weight x cos(incidence)^p, 0 = paper");
+  v("label_threshold", o.label_threshold, "crack_label = crack_prob >= this");
+  v("normal_neighbours", o.normal_neighbours, "k for PCA normals");
+}
+
 /// Keyframe selection: an image is fused when it moved or turned enough since the last keyframe,
 /// or when it shares too little of the cloud with it.
 struct KeyframeOptions {
@@ -80,5 +108,15 @@ struct KeyframeOptions {
 
   void check() const;
 };
+
+/// The YAML keys of KeyframeOptions (core/field_visitor.h).
+template <class V>
+void visitFields(KeyframeOptions& o, V& v) {
+  v("enabled", o.enabled, "false: every image is a keyframe");
+  v("min_translation_m", o.min_translation_m, "[m] new keyframe after this much motion");
+  v("min_rotation_deg", o.min_rotation_deg, "[deg] or this much turning");
+  v("min_overlap", o.min_overlap, "or when the frustum overlap drops below this");
+  v("overlap_samples", o.overlap_samples, "[points] cloud samples for the overlap");
+}
 
 }  // namespace crackscan::fusion

@@ -12,6 +12,7 @@
 #include <stdexcept>
 #include <unordered_map>
 
+#include "core/voxel_key.h"
 #include "fusion/normals.h"
 
 namespace crackscan::fusion {
@@ -97,11 +98,8 @@ PointGroundTruth crackGroundTruth(const std::vector<Eigen::Vector3f>& xyz, const
     for (double w : c.width_mm) max_half_w = std::max(max_half_w, 0.5e-3 * w);
   const double reach = std::max({o.class_radius_m, max_half_w + o.tolerance_m, o.normal_tolerance_m});
   const double cell = std::max(0.005, reach);
-  auto ci = [&](double v) { return static_cast<std::int64_t>(std::floor(v / cell)); };
-  auto key = [](std::int64_t x, std::int64_t y, std::int64_t z) {
-    const std::int64_t m = (1 << 21) - 1, off = 1 << 20;
-    return (((x + off) & m) << 42) | (((y + off) & m) << 21) | ((z + off) & m);
-  };
+  auto ci = [&](double v) { return voxelIndex(v, cell); };
+  auto key = [](std::int64_t x, std::int64_t y, std::int64_t z) { return packVoxelKey(x, y, z); };
   std::unordered_map<std::int64_t, std::vector<Segment>> grid;
   for (const auto& c : cracks) {
     for (std::size_t i = 0; i + 1 < c.points.size(); ++i) {

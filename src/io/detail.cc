@@ -36,6 +36,54 @@ void writeScalar(unsigned char* p, ScalarType t, double v) {
   }
 }
 
+void requireFieldSizes(const std::string& path, const PointCloud& cloud) {
+  for (const auto& [name, values] : cloud.fields)
+    if (values.size() != cloud.size())
+      throw std::invalid_argument(path + ": field '" + name + "' has " + std::to_string(values.size()) +
+                                  " values for " + std::to_string(cloud.size()) + " points");
+}
+
+void writePointRows(std::ostream& os, const PointCloud& cloud, const std::vector<ColumnOut>& columns, bool binary) {
+  const std::size_t N = cloud.size();
+  if (binary) {
+    constexpr std::size_t kBlock = 4096;  // points per buffered write
+    std::size_t row = 12;
+    for (const auto& c : columns) row += scalarSize(c.type);
+    std::vector<unsigned char> buf(row * kBlock);
+    for (std::size_t b = 0; b < N; b += kBlock) {
+      const std::size_t m = std::min(kBlock, N - b);
+      for (std::size_t j = 0; j < m; ++j) {
+        unsigned char* r = buf.data() + j * row;
+        std::memcpy(r, cloud.xyz[b + j].data(), 12);
+        std::size_t off = 12;
+        for (const auto& c : columns) {
+          writeScalar(r + off, c.type, (*c.values)[b + j]);
+          off += scalarSize(c.type);
+        }
+      }
+      os.write(reinterpret_cast<const char*>(buf.data()), static_cast<std::streamsize>(m * row));
+    }
+    return;
+  }
+  std::string text;
+  for (std::size_t i = 0; i < N; ++i) {
+    for (int a = 0; a < 3; ++a) {
+      if (a) text += ' ';
+      text += formatValue(cloud.xyz[i][a], ScalarType::kFloat32);
+    }
+    for (const auto& c : columns) {
+      text += ' ';
+      text += formatValue((*c.values)[i], c.type);
+    }
+    text += '\n';
+    if (text.size() > (1 << 20)) {
+      os << text;
+      text.clear();
+    }
+  }
+  os << text;
+}
+
 std::string formatStampSeconds9(TimeNs t) {
   const bool neg = t < 0;
   const unsigned long long a = neg ? static_cast<unsigned long long>(-(t + 1)) + 1ULL

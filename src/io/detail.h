@@ -1,7 +1,9 @@
 #pragma once
 // Internal helpers shared by the io sources (not part of the io API; no ROS types here).
+#include <cctype>
 #include <cstdint>
 #include <cstring>
+#include <ostream>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -41,9 +43,48 @@ std::string formatValue(double v, ScalarType t);
 /// Parses one ascii number token (also nan/inf and subnormals); false when it is not one.
 bool parseNumber(const char* begin, const char* end, double* out);
 
+/// The header line at pos (without "\n" or "\r\n"); advances pos past it and counts line_no.
+/// False when pos is at the end of data.
+inline bool nextHeaderLine(const std::string& data, std::size_t& pos, int& line_no, std::string* line) {
+  if (pos >= data.size()) return false;
+  std::size_t eol = data.find('\n', pos);
+  if (eol == std::string::npos) eol = data.size();
+  *line = data.substr(pos, eol - pos);
+  pos = eol + 1;
+  ++line_no;
+  if (!line->empty() && line->back() == '\r') line->pop_back();
+  return true;
+}
+
+enum class AsciiToken { kValue, kEnd, kNotANumber };
+/// Reads the next whitespace-separated number of an ascii body at p (advanced past it) into *v,
+/// rounded to float32 for kFloat32 columns (the file's precision); *token is its text.
+inline AsciiToken nextAsciiValue(const char*& p, const char* end, ScalarType type, double* v, std::string_view* token) {
+  while (p < end && std::isspace(static_cast<unsigned char>(*p))) ++p;
+  if (p >= end) return AsciiToken::kEnd;
+  const char* b = p;
+  while (p < end && !std::isspace(static_cast<unsigned char>(*p))) ++p;
+  *token = std::string_view(b, static_cast<std::size_t>(p - b));
+  if (!parseNumber(b, p, v)) return AsciiToken::kNotANumber;
+  if (type == ScalarType::kFloat32) *v = static_cast<float>(*v);
+  return AsciiToken::kValue;
+}
+
 std::string lower(std::string s);
 std::string extensionOf(const std::string& path);  ///< lower-case, without the dot
 std::vector<std::string> splitWs(std::string_view line);
+
+/// Throws std::invalid_argument naming `path` when a field's length differs from the point count.
+void requireFieldSizes(const std::string& path, const PointCloud& cloud);
+
+/// One column written after x y z: its type and one value per point.
+struct ColumnOut {
+  ScalarType type;
+  const std::vector<double>* values;
+};
+/// Writes x y z (float32) and `columns` for every point: packed little-endian rows (binary PCD
+/// and PLY bodies) or space-separated lines of the shortest round-trip text (ascii).
+void writePointRows(std::ostream& os, const PointCloud& cloud, const std::vector<ColumnOut>& columns, bool binary);
 
 /// Reads a whole file; throws naming the path.
 std::string readFile(const std::string& path);

@@ -3,6 +3,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 
 #include "core/atomic_file.h"
@@ -13,7 +14,6 @@ namespace crackscan::io {
 namespace {
 
 using detail::readScalar;
-using detail::writeScalar;
 
 struct PcdField {
   std::string name;
@@ -52,6 +52,38 @@ bool isPackedColour(const PcdField& f) {
   return (f.name == "rgb" || f.name == "rgba") && f.count == 1 && scalarSize(f.type) == 4;
 }
 
+/// LZF (liblzf's format, which PCL's binary_compressed uses): a control byte < 32 starts a
+/// literal run of ctrl+1 bytes; otherwise a back-reference of length (ctrl >> 5) + 2 (7 means one
+/// more length byte) at distance ((ctrl & 31) << 8 | next byte) + 1.
+std::vector<unsigned char> lzfDecompress(const unsigned char* in, std::size_t n_in, std::size_t n_out,
+                                         const std::string& path) {
+  std::vector<unsigned char> out(n_out);
+  std::size_t ip = 0, op = 0;
+  auto bad = [&] { return std::runtime_error(path + ": PCD binary_compressed data is corrupt"); };
+  while (ip < n_in) {
+    const unsigned ctrl = in[ip++];
+    if (ctrl < 32) {
+      const std::size_t len = ctrl + 1;
+      if (op + len > n_out || ip + len > n_in) throw bad();
+      std::memcpy(&out[op], in + ip, len);
+      op += len, ip += len;
+    } else {
+      std::size_t len = ctrl >> 5;
+      if (len == 7) {
+        if (ip >= n_in) throw bad();
+        len += in[ip++];
+      }
+      if (ip >= n_in) throw bad();
+      const std::size_t back = ((ctrl & 0x1f) << 8) + in[ip++] + 1;
+      len += 2;
+      if (back > op || op + len > n_out) throw bad();
+      for (std::size_t k = 0; k < len; ++k, ++op) out[op] = out[op - back];  // may overlap
+    }
+  }
+  if (op != n_out) throw bad();
+  return out;
+}
+
 struct Column {  // where a parsed value goes
   std::vector<double>* dst = nullptr;
   int axis = -1;         // 0..2 for x y z
@@ -71,14 +103,9 @@ PointCloud readPcd(const std::string& path) {
   std::size_t pos = 0;
   int line_no = 0;
   while (mode.empty()) {
-    if (pos >= data.size())
+    std::string line;
+    if (!detail::nextHeaderLine(data, pos, line_no, &line))
       throw std::runtime_error(path + ": PCD header ends before the DATA line");
-    std::size_t eol = data.find('\n', pos);
-    if (eol == std::string::npos) eol = data.size();
-    std::string line = data.substr(pos, eol - pos);
-    pos = eol + 1;
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
     const auto tok = detail::splitWs(line);
     if (tok.empty() || tok[0][0] == '#') continue;
     const std::string& key = tok[0];
@@ -120,10 +147,8 @@ PointCloud readPcd(const std::string& path) {
     } else if (key == "DATA") {
       if (tok.size() < 2) throw bad("missing value");
       mode = detail::lower(tok[1]);
-      if (mode == "binary_compressed")
-        throw std::runtime_error(path + ": PCD DATA binary_compressed is not supported; re-save it "
-                                        "as binary or ascii (e.g. pcl_convert_pcd_ascii_binary IN OUT 1)");
-      if (mode != "ascii" && mode != "binary") throw bad("unknown DATA type '" + tok[1] + "'");
+      if (mode != "ascii" && mode != "binary" && mode != "binary_compressed")
+        throw bad("unknown DATA type '" + tok[1] + "'");
     } else {
       throw bad("unknown header key '" + key + "'");
     }
@@ -222,13 +247,38 @@ PointCloud readPcd(const std::string& path) {
     }
   };
 
-  if (mode == "binary") {
+  // binary_compressed: uint32 compressed size, uint32 raw size, LZF data whose raw bytes are
+  // field-major (all points of field 0, then field 1, ...); transposed here into binary rows.
+  std::vector<unsigned char> rows;
+  if (mode == "binary_compressed") {
+    std::uint32_t sizes_le[2] = {0, 0};
+    if (data.size() < pos || data.size() - pos < 8)
+      throw std::runtime_error(path + ": PCD binary_compressed data truncated (no size words)");
+    std::memcpy(sizes_le, data.data() + pos, 8);
+    const std::size_t n_comp = sizes_le[0], n_raw = sizes_le[1];
+    if (data.size() - pos - 8 < n_comp)
+      throw std::runtime_error(path + ": PCD binary_compressed data truncated: " + std::to_string(n_comp) +
+                               " compressed bytes expected, " + std::to_string(data.size() - pos - 8) + " present");
+    if (n_raw != n * row)
+      throw std::runtime_error(path + ": PCD binary_compressed holds " + std::to_string(n_raw) + " bytes, " +
+                               std::to_string(n * row) + " expected for " + std::to_string(n) + " points");
+    const std::vector<unsigned char> raw =
+        lzfDecompress(reinterpret_cast<const unsigned char*>(data.data()) + pos + 8, n_comp, n_raw, path);
+    rows.resize(n * row);
+    std::size_t src = 0;
+    for (std::size_t fi = 0; fi < fields.size(); ++fi) {
+      const std::size_t w = static_cast<std::size_t>(sizes[fi]) * static_cast<std::size_t>(fields[fi].count);
+      for (std::size_t i = 0; i < n; ++i, src += w) std::memcpy(&rows[i * row + fields[fi].offset], &raw[src], w);
+    }
+  }
+
+  if (mode == "binary" || mode == "binary_compressed") {
     const std::size_t need = n * row;
-    if (data.size() < pos || data.size() - pos < need)
+    if (mode == "binary" && (data.size() < pos || data.size() - pos < need))
       throw std::runtime_error(path + ": PCD binary data truncated: " + std::to_string(need) +
                                " bytes expected for " + std::to_string(n) + " points, " +
                                std::to_string(data.size() > pos ? data.size() - pos : 0) + " present");
-    const auto* base = reinterpret_cast<const unsigned char*>(data.data()) + pos;
+    const auto* base = mode == "binary" ? reinterpret_cast<const unsigned char*>(data.data()) + pos : rows.data();
     std::vector<std::size_t> col_offsets;
     for (const auto& f : fields)
       for (int k = 0; k < f.count; ++k) col_offsets.push_back(f.offset + k * scalarSize(f.type));
@@ -245,18 +295,15 @@ PointCloud readPcd(const std::string& path) {
     const char* end = data.data() + data.size();
     for (std::size_t i = 0; i < n; ++i) {
       for (std::size_t ci = 0; ci < cols.size(); ++ci) {
-        while (p < end && std::isspace(static_cast<unsigned char>(*p))) ++p;
-        if (p >= end)
-          throw std::runtime_error(path + ": PCD ascii data ends at point " + std::to_string(i) +
-                                   " of " + std::to_string(n));
-        const char* b = p;
-        while (p < end && !std::isspace(static_cast<unsigned char>(*p))) ++p;
         double v = 0;
-        const std::string_view tokv(b, static_cast<std::size_t>(p - b));
-        if (!detail::parseNumber(b, p, &v))
-          throw std::runtime_error(path + ": PCD ascii point " + std::to_string(i) + ": '" +
-                                   std::string(tokv) + "' is not a number");
-        if (col_types[ci] == ScalarType::kFloat32) v = static_cast<float>(v);  // the file's precision
+        std::string_view tok;
+        const auto r = detail::nextAsciiValue(p, end, col_types[ci], &v, &tok);
+        if (r == detail::AsciiToken::kEnd)
+          throw std::runtime_error(path + ": PCD ascii data ends at point " + std::to_string(i) + " of " +
+                                   std::to_string(n));
+        if (r == detail::AsciiToken::kNotANumber)
+          throw std::runtime_error(path + ": PCD ascii point " + std::to_string(i) + ": '" + std::string(tok) +
+                                   "' is not a number");
         store(ci, i, v, nullptr);
       }
     }
@@ -265,93 +312,44 @@ PointCloud readPcd(const std::string& path) {
 }
 
 void writePcd(const std::string& path, const PointCloud& cloud, PcdFormat format) {
-  for (const auto& [name, values] : cloud.fields)
-    if (values.size() != cloud.size())
-      throw std::invalid_argument(path + ": field '" + name + "' has " + std::to_string(values.size()) +
-                                  " values for " + std::to_string(cloud.size()) + " points");
+  detail::requireFieldSizes(path, cloud);
   // Columns: x y z, packed rgb when red/green/blue exist (what PCL, Open3D and CloudCompare
   // read as colour), then every other field with its own type.
   const bool rgb = cloud.has("red") && cloud.has("green") && cloud.has("blue");
-  struct Out {
-    std::string name;
-    ScalarType type;
-    const std::vector<double>* v;
-  };
-  std::vector<Out> outs;
+  std::vector<std::string> names;
+  std::vector<detail::ColumnOut> outs;
+  // PCL's packed colour, 0x00RRGGBB, as one uint32 column.
+  std::vector<double> packed;
+  if (rgb) {
+    auto c = [&](const char* ch, std::size_t i) {
+      const double v = cloud.fields.at(ch)[i];
+      return static_cast<std::uint32_t>(std::clamp(std::nearbyint(v == v ? v : 0.0), 0.0, 255.0));
+    };
+    packed.resize(cloud.size());
+    for (std::size_t i = 0; i < cloud.size(); ++i)
+      packed[i] = (c("red", i) << 16) | (c("green", i) << 8) | c("blue", i);
+    names.push_back("rgb");
+    outs.push_back({ScalarType::kUInt32, &packed});
+  }
   for (const auto& [name, values] : cloud.fields) {
     if (rgb && (name == "red" || name == "green" || name == "blue")) continue;
-    outs.push_back({name, cloud.typeOf(name), &values});
+    names.push_back(name);
+    outs.push_back({cloud.typeOf(name), &values});
   }
   std::string header = "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z";
-  if (rgb) header += " rgb";
-  for (const auto& o : outs) header += " " + o.name;
+  for (const auto& n : names) header += " " + n;
   header += "\nSIZE 4 4 4";
-  if (rgb) header += " 4";
   for (const auto& o : outs) header += " " + std::to_string(scalarSize(o.type));
   header += "\nTYPE F F F";
-  if (rgb) header += " U";
   for (const auto& o : outs) header += std::string(" ") + pcdTypeChar(o.type);
   header += "\nCOUNT 1 1 1";
-  if (rgb) header += " 1";
   for (std::size_t i = 0; i < outs.size(); ++i) header += " 1";
   const std::string n = std::to_string(cloud.size());
   header += "\nWIDTH " + n + "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + n + "\nDATA " +
             (format == PcdFormat::kBinary ? "binary" : "ascii") + "\n";
-  auto packed = [&](std::size_t i) -> std::uint32_t {
-    auto c = [&](const char* ch) {
-      const double v = cloud.fields.at(ch)[i];
-      return static_cast<std::uint32_t>(std::clamp(std::nearbyint(v == v ? v : 0.0), 0.0, 255.0));
-    };
-    return (c("red") << 16) | (c("green") << 8) | c("blue");
-  };
-
   writeFileAtomically(path, [&](std::ostream& os) {
     os << header;
-    const std::size_t N = cloud.size();
-    constexpr std::size_t kBlock = 4096;  // points per buffered write
-    if (format == PcdFormat::kBinary) {
-      std::size_t row = 12 + (rgb ? 4 : 0);
-      for (const auto& o : outs) row += scalarSize(o.type);
-      std::vector<unsigned char> buf(row * kBlock);
-      for (std::size_t b = 0; b < N; b += kBlock) {
-        const std::size_t m = std::min(kBlock, N - b);
-        for (std::size_t j = 0; j < m; ++j) {
-          const std::size_t i = b + j;
-          unsigned char* r = buf.data() + j * row;
-          std::memcpy(r, cloud.xyz[i].data(), 12);
-          std::size_t off = 12;
-          if (rgb) {
-            const std::uint32_t c = packed(i);
-            std::memcpy(r + off, &c, 4);
-            off += 4;
-          }
-          for (const auto& o : outs) {
-            writeScalar(r + off, o.type, (*o.v)[i]);
-            off += scalarSize(o.type);
-          }
-        }
-        os.write(reinterpret_cast<const char*>(buf.data()), static_cast<std::streamsize>(m * row));
-      }
-    } else {
-      std::string text;
-      for (std::size_t i = 0; i < N; ++i) {
-        for (int a = 0; a < 3; ++a) {
-          if (a) text += ' ';
-          text += detail::formatValue(cloud.xyz[i][a], ScalarType::kFloat32);
-        }
-        if (rgb) text += ' ' + std::to_string(packed(i));
-        for (const auto& o : outs) {
-          text += ' ';
-          text += detail::formatValue((*o.v)[i], o.type);
-        }
-        text += '\n';
-        if (text.size() > (1 << 20)) {
-          os << text;
-          text.clear();
-        }
-      }
-      os << text;
-    }
+    detail::writePointRows(os, cloud, outs, format == PcdFormat::kBinary);
   });
 }
 

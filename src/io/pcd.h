@@ -1,5 +1,5 @@
 #pragma once
-// PCD v0.7 (ascii and binary; binary_compressed is rejected with a clear error).
+// PCD v0.7: reads ascii, binary and binary_compressed (LZF); writes ascii and binary.
 #include <string>
 
 #include "io/point_cloud.h"

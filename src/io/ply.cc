@@ -73,13 +73,9 @@ PointCloud readPly(const std::string& path) {
   bool have_format = false;
   std::vector<PlyElement> elements;
   auto nextLine = [&]() -> std::string {
-    if (pos >= data.size()) throw std::runtime_error(path + ": PLY header ends before end_header");
-    std::size_t eol = data.find('\n', pos);
-    if (eol == std::string::npos) eol = data.size();
-    std::string line = data.substr(pos, eol - pos);
-    pos = eol + 1;
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::string line;
+    if (!detail::nextHeaderLine(data, pos, line_no, &line))
+      throw std::runtime_error(path + ": PLY header ends before end_header");
     return line;
   };
   if (nextLine() != "ply") throw std::runtime_error(path + ": not a PLY file (first line is not 'ply')");
@@ -179,17 +175,15 @@ PointCloud readPly(const std::string& path) {
     }
     for (std::size_t i = 0; i < n; ++i) {
       for (std::size_t j = 0; j < vertex.props.size(); ++j) {
-        while (p < end && std::isspace(static_cast<unsigned char>(*p))) ++p;
-        if (p >= end)
-          throw std::runtime_error(path + ": PLY ascii data ends at vertex " + std::to_string(i) +
-                                   " of " + std::to_string(n));
-        const char* b = p;
-        while (p < end && !std::isspace(static_cast<unsigned char>(*p))) ++p;
         double v = 0;
-        if (!detail::parseNumber(b, p, &v))
-          throw std::runtime_error(path + ": PLY ascii vertex " + std::to_string(i) + ": '" +
-                                   std::string(b, p) + "' is not a number");
-        if (vertex.props[j].type == ScalarType::kFloat32) v = static_cast<float>(v);
+        std::string_view tok;
+        const auto r = detail::nextAsciiValue(p, end, vertex.props[j].type, &v, &tok);
+        if (r == detail::AsciiToken::kEnd)
+          throw std::runtime_error(path + ": PLY ascii data ends at vertex " + std::to_string(i) + " of " +
+                                   std::to_string(n));
+        if (r == detail::AsciiToken::kNotANumber)
+          throw std::runtime_error(path + ": PLY ascii vertex " + std::to_string(i) + ": '" + std::string(tok) +
+                                   "' is not a number");
         store(j, i, v);
       }
     }
@@ -236,19 +230,12 @@ PointCloud readPly(const std::string& path) {
 }
 
 void writePly(const std::string& path, const PointCloud& cloud, PlyFormat format) {
-  for (const auto& [name, values] : cloud.fields)
-    if (values.size() != cloud.size())
-      throw std::invalid_argument(path + ": field '" + name + "' has " + std::to_string(values.size()) +
-                                  " values for " + std::to_string(cloud.size()) + " points");
+  detail::requireFieldSizes(path, cloud);
   std::string header = "ply\nformat ";
   header += format == PlyFormat::kAscii ? "ascii" : "binary_little_endian";
   header += " 1.0\ncomment written by crackscan\nelement vertex " + std::to_string(cloud.size()) +
             "\nproperty float x\nproperty float y\nproperty float z\n";
-  struct Out {
-    ScalarType type;
-    const std::vector<double>* v;
-  };
-  std::vector<Out> outs;
+  std::vector<detail::ColumnOut> outs;
   for (const auto& [name, values] : cloud.fields) {
     header += std::string("property ") + plyTypeName(cloud.typeOf(name)) + " " + name + "\n";
     outs.push_back({cloud.typeOf(name), &values});
@@ -256,44 +243,7 @@ void writePly(const std::string& path, const PointCloud& cloud, PlyFormat format
   header += "end_header\n";
   writeFileAtomically(path, [&](std::ostream& os) {
     os << header;
-    const std::size_t N = cloud.size();
-    if (format == PlyFormat::kBinaryLittleEndian) {
-      constexpr std::size_t kBlock = 4096;
-      std::size_t row = 12;
-      for (const auto& o : outs) row += scalarSize(o.type);
-      std::vector<unsigned char> buf(row * kBlock);
-      for (std::size_t b = 0; b < N; b += kBlock) {
-        const std::size_t m = std::min(kBlock, N - b);
-        for (std::size_t j = 0; j < m; ++j) {
-          unsigned char* r = buf.data() + j * row;
-          std::memcpy(r, cloud.xyz[b + j].data(), 12);
-          std::size_t off = 12;
-          for (const auto& o : outs) {
-            detail::writeScalar(r + off, o.type, (*o.v)[b + j]);
-            off += scalarSize(o.type);
-          }
-        }
-        os.write(reinterpret_cast<const char*>(buf.data()), static_cast<std::streamsize>(m * row));
-      }
-    } else {
-      std::string text;
-      for (std::size_t i = 0; i < N; ++i) {
-        for (int a = 0; a < 3; ++a) {
-          if (a) text += ' ';
-          text += detail::formatValue(cloud.xyz[i][a], ScalarType::kFloat32);
-        }
-        for (const auto& o : outs) {
-          text += ' ';
-          text += detail::formatValue((*o.v)[i], o.type);
-        }
-        text += '\n';
-        if (text.size() > (1 << 20)) {
-          os << text;
-          text.clear();
-        }
-      }
-      os << text;
-    }
+    detail::writePointRows(os, cloud, outs, format == PlyFormat::kBinaryLittleEndian);
   });
 }
 

@@ -118,16 +118,48 @@ TEST(Pcd, ReadsPclStyleFile) {
   EXPECT_EQ(c.field("blue")[0], 0x56);
 }
 
-TEST(Pcd, RejectsBinaryCompressed) {
+// binary_compressed as PCL writes it: two size words, then LZF over field-major bytes.
+std::string compressedPcd(const std::string& lzf, std::uint32_t raw_size) {
+  const std::uint32_t words[2] = {static_cast<std::uint32_t>(lzf.size()), raw_size};
+  return "VERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 1\nTYPE F F F U\nCOUNT 1 1 1 1\n"
+         "WIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA binary_compressed\n" +
+         std::string(reinterpret_cast<const char*>(words), 8) + lzf;
+}
+
+TEST(Pcd, ReadsBinaryCompressed) {
+  // Points (1.5, -2, 4, 7) and (1.5, 0.25, 8, 200): x of point 1 repeats x of point 0, which the
+  // stream encodes as a back-reference (length 4, distance 4).
+  auto bytes = [](float v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+  const std::string rest = bytes(-2.0f) + bytes(0.25f) + bytes(4.0f) + bytes(8.0f) + "\x07\xc8";
+  const std::string lzf = std::string(1, '\x03') + bytes(1.5f) + std::string("\x40\x03", 2) +
+                          std::string(1, static_cast<char>(rest.size() - 1)) + rest;
   TempDir d;
-  std::ofstream(d / "c.pcd") << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
-                                "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA binary_compressed\n";
+  std::ofstream(d / "c.pcd", std::ios::binary) << compressedPcd(lzf, 26);
+  const PointCloud c = readPcd(d / "c.pcd");
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_EQ(c.xyz[0], Eigen::Vector3f(1.5f, -2.0f, 4.0f));
+  EXPECT_EQ(c.xyz[1], Eigen::Vector3f(1.5f, 0.25f, 8.0f));
+  EXPECT_EQ(c.field("intensity"), (std::vector<double>{7, 200}));
+  EXPECT_EQ(c.typeOf("intensity"), ScalarType::kUInt8);
+}
+
+TEST(Pcd, CorruptBinaryCompressedNamesTheFile) {
+  TempDir d;
+  // A back-reference before any output byte.
+  std::ofstream(d / "c.pcd", std::ios::binary) << compressedPcd(std::string("\x40\x03", 2), 26);
   try {
     readPcd(d / "c.pcd");
     FAIL() << "no exception";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("binary_compressed"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("c.pcd"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("c.pcd: PCD binary_compressed data is corrupt"), std::string::npos) << e.what();
+  }
+  std::ofstream(d / "s.pcd", std::ios::binary) << compressedPcd(std::string(1, '\x00') + "A", 25);
+  try {
+    readPcd(d / "s.pcd");
+    FAIL() << "no exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("s.pcd: PCD binary_compressed holds 25 bytes, 26 expected"), std::string::npos)
+        << e.what();
   }
 }
 

@@ -5,29 +5,14 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "core/options_yaml.h"
+
 namespace crackscan::lio {
 namespace {
 
 void require(bool ok, const char* field, const char* what) {
   if (!ok) throw std::invalid_argument(std::string("LioOptions.") + field + ": " + what);
 }
-
-// One list of the fields so the YAML reader cannot miss one.
-#define CRACKSCAN_LIO_FIELDS(X)                                                              \
-  X(blind_m) X(max_range_m) X(point_stride) X(scan_voxel_m) X(max_update_points)           \
-  X(map_voxel_m) X(map_cell_m) X(map_voxel_average) X(local_map_radius_m) X(local_map_update_m) X(knn) X(plane_threshold_m) X(plane_max_neighbor_m) X(plane_min_spread_m) X(plane_max_curvature) X(plane_anchor_neighbors) \
-  X(residual_gate_factor) X(max_residual_m) X(point_sigma_m) X(max_iterations)             \
-  X(converge_rot_deg) X(converge_trans_m) X(research_trans_m) X(min_points_update)         \
-  X(gyro_noise) X(acc_noise) X(gyro_bias_walk) X(acc_bias_walk) X(init_duration_s) X(init_max_duration_s) \
-  X(init_window_s) X(init_still_gyro_std_rad_s) X(init_still_acc_std_m_s2) X(init_moving_prior_scale) \
-  X(init_min_samples) X(gravity_m_s2) X(normalize_acc) X(detect_acc_in_g)                  \
-  X(init_static_gyro_rad_s) X(init_velocity_sigma) X(init_gyro_bias_sigma)                 \
-  X(init_acc_bias_sigma) X(init_gravity_sigma) X(imu_gap_s) X(max_step_s)                  \
-  X(degeneracy_min_eig) X(degeneracy_projection) X(zupt_sigma_m_s) X(lidar_time_offset_s) \
-  X(quality_max_residual_rms_m) X(quality_min_matched_fraction) X(quality_lost_matched_fraction)   \
-  X(quality_max_correction_mahal) X(quality_lost_correction_mahal) X(quality_max_position_sigma_m) X(map_max_skipped_scans) X(map_insert_stationary) \
-  X(estimate_extrinsic) X(extrinsic_rot_sigma_deg)                   \
-  X(extrinsic_trans_sigma_m) X(keep_dense_points) X(dense_stride)
 
 }  // namespace
 
@@ -117,24 +102,11 @@ LioOptions loadLioOptions(const std::string& path, const LioOptions& base) {
   LioOptions o = base;
   if (!root || root.IsNull()) return o;
   // An "odometry:" section is accepted so one pipeline YAML can hold every stage.
-  if (root["odometry"]) root = root["odometry"];
-  if (!root.IsMap()) throw std::runtime_error("loadLioOptions: " + path + ": expected a map of options");
-  for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
-    bool known = false;
-    try {
-#define CRACKSCAN_READ(f)                          \
-  if (key == #f) {                                 \
-    o.f = kv.second.as<decltype(o.f)>();           \
-    known = true;                                  \
-  }
-      CRACKSCAN_LIO_FIELDS(CRACKSCAN_READ)
-#undef CRACKSCAN_READ
-    } catch (const YAML::Exception& e) {
-      throw std::runtime_error("loadLioOptions: " + path + ": bad value for '" + key + "': " + e.what());
-    }
-    if (!known) throw std::runtime_error("loadLioOptions: " + path + ": unknown key '" + key + "'");
-  }
+  const bool in_section = root.IsMap() && root["odometry"];
+  const YAML::Node map = in_section ? root["odometry"] : root;
+  if (in_section && map.IsNull()) return o;
+  if (!map.IsMap()) throw std::runtime_error("loadLioOptions: " + path + ": expected a map of options");
+  options_yaml::readFields(map, o, "loadLioOptions: " + path, in_section ? "odometry" : "");
   try {
     o.check();
   } catch (const std::invalid_argument& e) {

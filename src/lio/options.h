@@ -126,17 +126,85 @@ struct LioOptions {
   void check() const;
 };
 
-/// Reads a YAML file whose keys are the field names above (all optional); unknown keys throw,
-/// naming the file and key.
+/// The YAML keys of LioOptions (the odometry section of a pipeline config; core/field_visitor.h).
+template <class V>
+void visitFields(LioOptions& o, V& v) {
+  v("blind_m", o.blind_m, "[m] points closer to the LiDAR are dropped");
+  v("max_range_m", o.max_range_m, "[m] points farther are dropped");
+  v("point_stride", o.point_stride, "keep every n-th raw point");
+  v("scan_voxel_m", o.scan_voxel_m, "[m] scan downsampling for the update");
+  v("max_update_points", o.max_update_points, "cap on update points per scan (0 = none)");
+  v("map_voxel_m", o.map_voxel_m, "[m] map resolution (5 cm: see docs/odometry.md)");
+  v("map_cell_m", o.map_cell_m, "[m] kNN hash cell (>= map_voxel_m)");
+  v("map_voxel_average", o.map_voxel_average, "a map voxel averages its first n points");
+  v("local_map_radius_m", o.local_map_radius_m, "[m] map cells farther from the LiDAR are dropped (0 = keep all)");
+  v("local_map_update_m", o.local_map_update_m, "[m] re-centre the local map after this much motion");
+  v("knn", o.knn, "neighbours of the plane fit");
+  v("plane_threshold_m", o.plane_threshold_m, "[m] plane validity: neighbours within this of the plane");
+  v("plane_max_neighbor_m", o.plane_max_neighbor_m, "[m] farther neighbours are not used");
+  v("plane_min_spread_m", o.plane_min_spread_m, "[m] neighbours must span 2D");
+  v("plane_max_curvature", o.plane_max_curvature, "reject neighbourhoods more curved than this (0 = off)");
+  v("plane_anchor_neighbors", o.plane_anchor_neighbors, "the plane passes through the centroid of this many nearest neighbours (curved surfaces)");
+  v("residual_gate_factor", o.residual_gate_factor, "[sqrt(m)] |r| <= factor sqrt(range)");
+  v("max_residual_m", o.max_residual_m, "[m] absolute residual gate");
+  v("point_sigma_m", o.point_sigma_m, "[m] point-to-plane noise");
+  v("max_iterations", o.max_iterations, "iterated-update iterations");
+  v("converge_rot_deg", o.converge_rot_deg, "[deg] convergence");
+  v("converge_trans_m", o.converge_trans_m, "[m] convergence");
+  v("research_trans_m", o.research_trans_m, "[m] search neighbours again after moving this much");
+  v("min_points_update", o.min_points_update, "fewer valid residuals: propagate only");
+  v("gyro_noise", o.gyro_noise, "[rad/s/sqrt(Hz)]");
+  v("acc_noise", o.acc_noise, "[m/s^2/sqrt(Hz)]");
+  v("gyro_bias_walk", o.gyro_bias_walk, "[rad/s^2/sqrt(Hz)]");
+  v("acc_bias_walk", o.acc_bias_walk, "[m/s^3/sqrt(Hz)]");
+  v("init_duration_s", o.init_duration_s, "[s] static start averaged for the initialisation");
+  v("init_min_samples", o.init_min_samples, "minimum IMU samples in that window");
+  v("init_max_duration_s", o.init_max_duration_s, "[s] longest still interval used for the initialisation");
+  v("init_window_s", o.init_window_s, "[s] sliding window of the still detection");
+  v("init_still_gyro_std_rad_s", o.init_still_gyro_std_rad_s, "[rad/s] window gyro std below which the rig is still");
+  v("init_still_acc_std_m_s2", o.init_still_acc_std_m_s2, "[m/s^2] window acc std below which the rig is still");
+  v("init_moving_prior_scale", o.init_moving_prior_scale, "prior sigmas widened by this without a static start");
+  v("gravity_m_s2", o.gravity_m_s2, "[m/s^2]");
+  v("normalize_acc", o.normalize_acc, "scale accelerations so the static mean is gravity");
+  v("detect_acc_in_g", o.detect_acc_in_g, "detect an IMU reporting in g");
+  v("init_static_gyro_rad_s", o.init_static_gyro_rad_s, "[rad/s] moving-start flag");
+  v("init_velocity_sigma", o.init_velocity_sigma, "[m/s]");
+  v("init_gyro_bias_sigma", o.init_gyro_bias_sigma, "[rad/s]");
+  v("init_acc_bias_sigma", o.init_acc_bias_sigma, "[m/s^2]");
+  v("init_gravity_sigma", o.init_gravity_sigma, "[m/s^2]");
+  v("imu_gap_s", o.imu_gap_s, "[s] larger IMU steps are gaps");
+  v("max_step_s", o.max_step_s, "[s] propagation sub-step across gaps");
+  v("degeneracy_min_eig", o.degeneracy_min_eig, "ill-conditioned update flag");
+  v("degeneracy_projection", o.degeneracy_projection, "constrain only the observable directions of each update");
+  v("zupt_sigma_m_s", o.zupt_sigma_m_s, "[m/s] zero-velocity update on still scans (0 = off)");
+  v("lidar_time_offset_s", o.lidar_time_offset_s, "[s] known LiDAR clock offset against the IMU");
+  v("quality_max_residual_rms_m", o.quality_max_residual_rms_m, "[m] larger residual RMS: suspect scan");
+  v("quality_min_matched_fraction", o.quality_min_matched_fraction, "fewer matched points: suspect scan");
+  v("quality_lost_matched_fraction", o.quality_lost_matched_fraction, "fewer matched points: lost scan");
+  v("quality_max_correction_mahal", o.quality_max_correction_mahal, "larger update correction (Mahalanobis): suspect scan");
+  v("quality_lost_correction_mahal", o.quality_lost_correction_mahal, "larger update correction (Mahalanobis): lost scan");
+  v("quality_max_position_sigma_m", o.quality_max_position_sigma_m, "[m] larger posterior position sigma: suspect scan (0 = off)");
+  v("map_max_skipped_scans", o.map_max_skipped_scans, "after this many scans kept out of the map, insert one anyway");
+  v("map_insert_stationary", o.map_insert_stationary, "insert still scans as new map points (off: they only refine)");
+  v("estimate_extrinsic", o.estimate_extrinsic, "estimate T_imu_lidar online");
+  v("extrinsic_rot_sigma_deg", o.extrinsic_rot_sigma_deg, "[deg]");
+  v("extrinsic_trans_sigma_m", o.extrinsic_trans_sigma_m, "[m]");
+  v("keep_dense_points", o.keep_dense_points, "collect the dense map (needed by cleaning)");
+  v("dense_stride", o.dense_stride, "keep every n-th dense point");
+}
+
 /// Settings for close-range inspection (the walkway-slab rig; the pipeline's defaults): 5 cm scan
 /// and map voxels, and 8 neighbours per plane. With XT32 rings 2-11 cm apart on the ground and
 /// walls 1-5 m away, the 5 nearest map points often lie on one ring (a line, rejected), so a
 /// static start kept only ~12 % of the points and the height drifted by ~18 mm at motion onset;
-/// 8 neighbours span two rings (docs/odometry.md, session 5). 4 000 update points then suffice
-/// (full walkway ATE 0.80 mm, 1.00 with 5 000; session 6), and a 25 cm search cell suits the 8-th
+/// 8 neighbours span two rings (docs/odometry.md). 4 000 update points then suffice
+/// (full walkway ATE 0.80 mm, 1.00 with 5 000), and a 25 cm search cell suits the 8-th
 /// neighbour's distance.
 LioOptions closeRangeOptions();
 
+/// Reads a YAML file of the keys of visitFields(LioOptions) over `base` (all optional), either
+/// bare or under an "odometry:" section (a pipeline config). Throws std::runtime_error naming the
+/// file and key for unknown keys, bad values and failed checks.
 LioOptions loadLioOptions(const std::string& path, const LioOptions& base = {});
 
 }  // namespace crackscan::lio

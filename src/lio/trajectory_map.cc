@@ -8,7 +8,8 @@
 namespace crackscan::lio {
 
 ScanOutput undistortWithTrajectory(const LidarScan& scan, std::size_t index, const Trajectory& traj,
-                                   const Pose& T_imu_lidar, const LioOptions& o, std::size_t* outside) {
+                                   const Pose& T_imu_lidar, const LioOptions& o, std::size_t* outside,
+                                   TimeNs pose_reuse_ns) {
   const auto wall0 = std::chrono::steady_clock::now();
   ScanOutput out;
   ScanStats& st = out.stats;
@@ -20,24 +21,31 @@ ScanOutput undistortWithTrajectory(const LidarScan& scan, std::size_t index, con
   std::size_t dropped = 0, kept_in_range = 0;
   TimeNs t_last = scan.stamp;
   bool any = false;
+  const double blind2 = o.blind_m * o.blind_m, max2 = o.max_range_m * o.max_range_m;
+  Pose T_world_lidar = Pose::Identity();  // at t_pose
+  TimeNs t_pose = 0;
+  bool have_pose = false;
   for (std::size_t i = 0; i < scan.points.size(); i += static_cast<std::size_t>(o.point_stride)) {
     const LidarPoint& lp = scan.points[i];
-    const Vec3 p(lp.x, lp.y, lp.z);
-    if (!p.allFinite()) continue;
-    const double r = p.norm();
-    if (r < o.blind_m || r > o.max_range_m) continue;
+    const double r2 = double(lp.x) * lp.x + double(lp.y) * lp.y + double(lp.z) * lp.z;
+    if (!(r2 >= blind2 && r2 <= max2)) continue;  // also drops non-finite points
     const TimeNs t = scan.stamp + (scan.has_point_times ? fromSeconds(lp.time_offset) : 0);
     if (!any || t > t_last) t_last = t;
     any = true;
     ++kept_in_range;
     if (!o.keep_dense_points || (i / static_cast<std::size_t>(o.point_stride)) % static_cast<std::size_t>(o.dense_stride))
       continue;
-    const auto T = traj.tryAt(t);
-    if (!T) {
-      ++dropped;
-      continue;
+    if (!have_pose || std::llabs(t - t_pose) > pose_reuse_ns) {
+      const auto T = traj.tryAt(t);
+      if (!T) {
+        ++dropped;
+        continue;
+      }
+      T_world_lidar = *T * T_imu_lidar;
+      t_pose = t;
+      have_pose = true;
     }
-    out.dense.p_world.push_back((*T * (T_imu_lidar * p)).cast<float>());
+    out.dense.p_world.push_back((T_world_lidar * Vec3(lp.x, lp.y, lp.z)).cast<float>());
     out.dense.intensity.push_back(lp.intensity);
     out.dense.time_s.push_back(toSeconds(t));
   }
@@ -58,13 +66,14 @@ ScanOutput undistortWithTrajectory(const LidarScan& scan, std::size_t index, con
 }
 
 OdometryResult mapWithTrajectory(const std::vector<LidarScan>& scans, const Trajectory& traj,
-                                 const Pose& T_imu_lidar, const LioOptions& options, const ProgressCallback& progress) {
+                                 const Pose& T_imu_lidar, const LioOptions& options, const ProgressCallback& progress,
+                                 TimeNs pose_reuse_ns) {
   options.check();
   OdometryResult res;
   std::vector<StampedPose> lidar;
   std::size_t outside_points = 0;
   for (std::size_t i = 0; i < scans.size(); ++i) {
-    ScanOutput out = undistortWithTrajectory(scans[i], i, traj, T_imu_lidar, options, &outside_points);
+    ScanOutput out = undistortWithTrajectory(scans[i], i, traj, T_imu_lidar, options, &outside_points, pose_reuse_ns);
     ++res.report.scans_in;
     if (out.stats.status == ScanStatus::kSkippedOutsideTrajectory) ++res.report.skipped_outside_trajectory;
     if (out.stats.status == ScanStatus::kSkippedEmpty) ++res.report.skipped_empty;

@@ -13,18 +13,24 @@
 
 namespace crackscan::lio {
 
+/// [ns] A point within this time of the last interpolated pose reuses it (T_world_lidar): the
+/// interpolation per point dominated the time on dense maps; 0.5 ms moves a point by
+/// |v| 0.5 ms + |w| 0.5 ms range (0.25 mm at 0.5 m/s, 0.4 mm at 0.5 rad/s and 1.5 m).
+constexpr TimeNs kMapPoseReuseNs = 500000;
+
 /// Undistorts one scan with the given trajectory (T_world_imu, IMU clock). Uses blind_m,
 /// max_range_m, point_stride and dense_stride of `options`. Points whose time lies outside the
 /// trajectory are dropped and counted in `*outside` (may be null). Stats: status kFromTrajectory,
 /// or kSkippedOutsideTrajectory when the scan's last point lies outside (no pose).
+/// `pose_reuse_ns` (0 = a pose per point): see kMapPoseReuseNs.
 ScanOutput undistortWithTrajectory(const LidarScan& scan, std::size_t index, const Trajectory& T_world_imu,
                                    const Pose& T_imu_lidar, const LioOptions& options,
-                                   std::size_t* outside = nullptr);
+                                   std::size_t* outside = nullptr, TimeNs pose_reuse_ns = kMapPoseReuseNs);
 
 /// The whole recording: the lidar trajectory is the given one sampled at every scan end, the IMU
 /// trajectory is the given one; the report counts scans and points outside it (with warnings).
 OdometryResult mapWithTrajectory(const std::vector<LidarScan>& scans, const Trajectory& T_world_imu,
                                  const Pose& T_imu_lidar, const LioOptions& options,
-                                 const ProgressCallback& progress = {});
+                                 const ProgressCallback& progress = {}, TimeNs pose_reuse_ns = kMapPoseReuseNs);
 
 }  // namespace crackscan::lio

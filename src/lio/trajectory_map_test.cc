@@ -33,13 +33,26 @@ TEST(TrajectoryMap, UndistortsAMovingSweepOntoTheFloor) {
   LioOptions o;
   o.blind_m = 0.3;
   o.max_range_m = 30;
-  const OdometryResult r = mapWithTrajectory(scans, gt, rig.T_imu_lidar, o);
+  const OdometryResult r = mapWithTrajectory(scans, gt, rig.T_imu_lidar, o, {}, 0);  // a pose per point
   ASSERT_GT(r.dense.p_world.size(), 10000u);
   EXPECT_EQ(r.dense.p_world.size(), r.dense_scan.size());
   EXPECT_EQ(r.lidar_trajectory.size(), scans.size());
   double worst = 0;
   for (const auto& p : r.dense.p_world) worst = std::max(worst, std::abs(p.z() - floor_z));
   EXPECT_LT(worst, 1e-3);  // float storage + linear interpolation of 200 Hz poses at up to 30 m range
+
+  // The default reuses a pose for 0.5 ms: the same points in the same order, moved by at most the
+  // motion within 0.5 ms (this sweep turns fast and reaches 30 m).
+  const OdometryResult reuse = mapWithTrajectory(scans, gt, rig.T_imu_lidar, o);
+  ASSERT_EQ(reuse.dense.p_world.size(), r.dense.p_world.size());
+  double worst_reuse = 0;
+  for (std::size_t i = 0; i < r.dense.p_world.size(); ++i) {
+    EXPECT_EQ(reuse.dense.time_s[i], r.dense.time_s[i]);
+    worst_reuse = std::max(worst_reuse, double((reuse.dense.p_world[i] - r.dense.p_world[i]).norm()));
+  }
+  EXPECT_GT(worst_reuse, 0.0);
+  EXPECT_LT(worst_reuse, 0.05);
+  EXPECT_EQ(reuse.lidar_trajectory.size(), r.lidar_trajectory.size());
 
   // One pose per scan (no per-point times) leaves the distortion in: the test can fail.
   std::vector<LidarScan> no_times = scans;
@@ -53,7 +66,7 @@ TEST(TrajectoryMap, UndistortsAMovingSweepOntoTheFloor) {
   std::vector<StampedPose> half;
   for (const auto& p : gt.poses())
     if (p.t < rig.t0 + fromSeconds(0.8)) half.push_back(p);
-  const OdometryResult part = mapWithTrajectory(scans, Trajectory(half), rig.T_imu_lidar, o);
+  const OdometryResult part = mapWithTrajectory(scans, Trajectory(half), rig.T_imu_lidar, o, {}, 0);
   EXPECT_GT(part.report.skipped_outside_trajectory, 0u);
   EXPECT_GT(part.report.points_outside_trajectory, 0u);
   EXPECT_EQ(part.lidar_trajectory.size() + part.report.skipped_outside_trajectory, scans.size());

@@ -5,23 +5,15 @@
 #include <limits>
 #include <stdexcept>
 
+#include "core/voxel_key.h"
+
 namespace crackscan::lio {
 namespace {
-
-constexpr int kBits = 21;  // +-1e6 cells per axis
-constexpr std::int64_t kOffset = 1 << (kBits - 1);
 
 int floorDiv(double v, double inv) { return static_cast<int>(std::floor(v * inv)); }
 int floorDivInt(int a, int b) { return a >= 0 ? a / b : -((-a - 1) / b) - 1; }
 
 }  // namespace
-
-std::uint64_t VoxelMap::packKey(int x, int y, int z) {
-  const std::uint64_t mask = (1ULL << kBits) - 1;
-  return ((static_cast<std::uint64_t>(x + kOffset) & mask) << (2 * kBits)) |
-         ((static_cast<std::uint64_t>(y + kOffset) & mask) << kBits) |
-         (static_cast<std::uint64_t>(z + kOffset) & mask);
-}
 
 VoxelMap::VoxelMap(double voxel, double cell, int max_average)
     : voxel_(voxel), cell_(cell), max_average_(max_average) {
@@ -85,8 +77,8 @@ std::size_t VoxelMap::insert(const std::vector<Vec3>& points) {
     if (!p.allFinite()) continue;
     const int vx = floorDiv(p.x(), inv_voxel_), vy = floorDiv(p.y(), inv_voxel_),
               vz = floorDiv(p.z(), inv_voxel_);
-    const std::uint64_t vkey = packKey(vx, vy, vz);
-    const std::uint64_t ckey = packKey(floorDivInt(vx, ratio_), floorDivInt(vy, ratio_), floorDivInt(vz, ratio_));
+    const std::uint64_t vkey = packVoxelKey(vx, vy, vz);
+    const std::uint64_t ckey = packVoxelKey(floorDivInt(vx, ratio_), floorDivInt(vy, ratio_), floorDivInt(vz, ratio_));
     Slot& slot = table_[slotFor(ckey)];
     Cell& c = cells_[slot.index];
     auto it = std::find(c.voxel_keys.begin(), c.voxel_keys.end(), vkey);
@@ -115,8 +107,8 @@ std::size_t VoxelMap::refine(const std::vector<Vec3>& points) {
     if (!p.allFinite()) continue;
     const int vx = floorDiv(p.x(), inv_voxel_), vy = floorDiv(p.y(), inv_voxel_),
               vz = floorDiv(p.z(), inv_voxel_);
-    const std::uint64_t vkey = packKey(vx, vy, vz);
-    const Slot* slot = findSlot(packKey(floorDivInt(vx, ratio_), floorDivInt(vy, ratio_), floorDivInt(vz, ratio_)));
+    const std::uint64_t vkey = packVoxelKey(vx, vy, vz);
+    const Slot* slot = findSlot(packVoxelKey(floorDivInt(vx, ratio_), floorDivInt(vy, ratio_), floorDivInt(vz, ratio_)));
     if (!slot) continue;
     Cell& c = cells_[slot->index];
     auto it = std::find(c.voxel_keys.begin(), c.voxel_keys.end(), vkey);
@@ -196,7 +188,7 @@ void VoxelMap::knn(const Vec3& query, int k, double max_radius, std::vector<Neig
           const double gz = gap(dz, oz), g2 = gxy2 + gz * gz;
           if (g2 > r2max) continue;
           if (full && g2 >= worst) continue;
-          if (const Slot* c = findSlot(packKey(cx + dx, cy + dy, cz + dz))) consider(*c);
+          if (const Slot* c = findSlot(packVoxelKey(cx + dx, cy + dy, cz + dz))) consider(*c);
         }
       }
     }
@@ -278,7 +270,7 @@ std::vector<Vec3> voxelDownsample(const std::vector<Vec3>& points, double voxel)
   for (auto& e : recent) e = {0, kEmpty};
   for (const Vec3& p : points) {
     if (!p.allFinite()) continue;
-    const std::uint64_t key = VoxelMap::packKey(floorDiv(p.x(), inv), floorDiv(p.y(), inv), floorDiv(p.z(), inv));
+    const std::uint64_t key = packVoxelKey(floorDiv(p.x(), inv), floorDiv(p.y(), inv), floorDiv(p.z(), inv));
     const std::size_t hk = hashOf(key);
     Entry& r = recent[hk & (kRecent - 1)];
     if (r.index != kEmpty && r.key == key) {

@@ -42,8 +42,6 @@ class VoxelMap {
   std::size_t numCells() const { return cells_.size(); }
   double voxelSize() const { return voxel_; }
   double cellSize() const { return cell_; }
-  /// 63-bit key of integer voxel coordinates (|x|, |y|, |z| < 2^20).
-  static std::uint64_t packKey(int x, int y, int z);
   /// Every map point (order unspecified).
   std::vector<Vec3> points() const;
   /// Drops cells whose centre is farther than `radius` [m] from `center` (local-map window).

@@ -6,6 +6,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "core/voxel_key.h"
+
 namespace crackscan::measure {
 
 std::optional<Plane> fitPlane(const std::vector<Vec3>& points) {
@@ -60,9 +62,7 @@ PointGrid::PointGrid(const std::vector<Eigen::Vector3f>& points, double cell_m) 
 }
 
 std::int64_t PointGrid::key(int x, int y, int z) const {
-  // 21 bits per axis (about +-10 km at 1 cm cells).
-  const auto m = [](int v) { return static_cast<std::int64_t>(v + (1 << 20)) & ((1 << 21) - 1); };
-  return (m(x) << 42) | (m(y) << 21) | m(z);
+  return static_cast<std::int64_t>(packVoxelKey(x, y, z));
 }
 
 std::vector<std::uint32_t> PointGrid::radius(const Vec3& p, double r) const {

@@ -1,21 +1,18 @@
+// The crack inventory algorithm: linking the view pieces in 3D, centre lines, stations and the
+// multi-view width combination (its JSON/CSV I/O is in inventory_io.cc).
 #include "measure/inventory.h"
-
-#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <fstream>
 #include <limits>
 #include <map>
 #include <numeric>
 #include <queue>
 #include <set>
-#include <sstream>
 #include <stdexcept>
 #include <unordered_map>
 
-#include "core/atomic_file.h"
+#include "core/voxel_key.h"
 #include "measure/skeleton.h"
 
 namespace crackscan::measure {
@@ -37,12 +34,8 @@ struct UnionFind {
   }
 };
 
-std::int64_t cellKey(const Vec3& p, double cell) {
-  const auto m = [&](double v) {
-    return static_cast<std::int64_t>(static_cast<long>(std::floor(v / cell)) + (1 << 20)) & ((1 << 21) - 1);
-  };
-  return (m(p.x()) << 42) | (m(p.y()) << 21) | m(p.z());
-}
+std::int64_t cellKey(const Vec3& p, double cell) { return static_cast<std::int64_t>(voxelKeyOf(p, cell)); }
+// Shifts a packVoxelKey key by whole voxels (no axis may leave the key's range).
 std::int64_t offsetKey(std::int64_t k, int dx, int dy, int dz) {
   return k + (static_cast<std::int64_t>(dx) << 42) + (static_cast<std::int64_t>(dy) << 21) + dz;
 }
@@ -113,17 +106,6 @@ std::vector<Vec3> smoothPolyline(const std::vector<Vec3>& pts, double h, double 
   if (out.empty() || (out.back() - sm.back()).norm() > 1e-9 * std::max(total, 1.0)) out.push_back(sm.back());
   return out;
 }
-
-nlohmann::json vec(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
-nlohmann::json vec(const Vec2& v) { return {v.x(), v.y()}; }
-nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
-
-double readNum(const nlohmann::json& j, const char* key) {
-  if (!j.contains(key) || j[key].is_null()) return kNaN;
-  return j[key].get<double>();
-}
-Vec3 readVec3(const nlohmann::json& j) { return Vec3(j.at(0).get<double>(), j.at(1).get<double>(), j.at(2).get<double>()); }
-Vec2 readVec2(const nlohmann::json& j) { return Vec2(j.at(0).get<double>(), j.at(1).get<double>()); }
 
 }  // namespace
 
@@ -459,161 +441,6 @@ CrackInventory buildInventory(const std::vector<ViewMeasurement>& views, const S
     c.mean_width_mm = c.stations_measured ? sum / c.stations_measured : 0.0;
   }
   return inv;
-}
-
-void writeInventoryJson(const CrackInventory& inv, const std::string& path) {
-  nlohmann::json j;
-  j["units"] = {{"positions", "m (world)"}, {"widths", "mm"}, {"s", "mm"}, {"length", "mm"}, {"pixels", "px"},
-                {"footprint", "mm/px"}, {"angles", "deg"}, {"stamp", "s (camera clock)"}};
-  j["width_method"] = inv.width_method;
-  j["spacing_mm"] = inv.spacing_mm;
-  j["summary"] = {{"cracks", inv.cracks.size()}, {"stations", inv.stations()}, {"stations_measured", inv.stationsMeasured()}};
-  nlohmann::json vs = nlohmann::json::array();
-  for (const auto& v : inv.views) {
-    const Quat q(v.T_world_camera.linear());
-    vs.push_back({{"index", v.index}, {"stamp", formatStampSeconds6(v.stamp)}, {"stamp_ns", v.stamp},
-                  {"image", v.image}, {"mask", v.mask}, {"samples", v.samples}, {"good_samples", v.good_samples},
-                  {"T_world_camera", {{"t", vec(Vec3(v.T_world_camera.translation()))},
-                                      {"q_xyzw", {q.x(), q.y(), q.z(), q.w()}}}}});
-  }
-  j["views"] = std::move(vs);
-  nlohmann::json cs = nlohmann::json::array();
-  for (const auto& c : inv.cracks) {
-    nlohmann::json jc{{"id", c.id}, {"length_mm", c.length_mm}, {"max_width_mm", c.max_width_mm},
-                      {"mean_width_mm", c.mean_width_mm}, {"stations_measured", c.stations_measured},
-                      {"views", c.views}};
-    nlohmann::json pl = nlohmann::json::array();
-    for (const Vec3& p : c.polyline) pl.push_back(vec(p));
-    jc["polyline"] = std::move(pl);
-    nlohmann::json ss = nlohmann::json::array();
-    for (const auto& s : c.stations) {
-      nlohmann::json js{{"id", s.id}, {"s_mm", s.s_mm}, {"p", vec(s.p_world)}, {"n", vec(s.n_world)},
-                        {"tangent", vec(s.tangent)}, {"width_mm", num(s.width_mm)},
-                        {"uncertainty_mm", num(s.uncertainty_mm)}, {"width_mask_mm", num(s.width_mask_mm)},
-                        {"width_profile_mm", num(s.width_profile_mm)},
-                        {"best_footprint_mm_per_px", s.best_footprint_mm_per_px}, {"views_used", s.views_used},
-                        {"views_seen", s.views_seen}, {"status", s.status}};
-      nlohmann::json jv = nlohmann::json::array();
-      for (const auto& v : s.views)
-        jv.push_back({{"view", v.view}, {"pixel", vec(v.pixel)}, {"edge_left_px", vec(v.edge_left_px)},
-                      {"edge_right_px", vec(v.edge_right_px)}, {"width_mm", num(v.width_mm)},
-                      {"width_mask_mm", num(v.width_mask_mm)}, {"width_profile_mm", num(v.width_profile_mm)},
-                      {"footprint_mm_per_px", v.footprint_mm_per_px}, {"view_angle_deg", v.view_angle_deg},
-                      {"range_m", v.range_m}, {"weight", v.weight}, {"used", v.used}, {"status", v.status}});
-      js["views"] = std::move(jv);
-      ss.push_back(std::move(js));
-    }
-    jc["stations"] = std::move(ss);
-    cs.push_back(std::move(jc));
-  }
-  j["cracks"] = std::move(cs);
-  writeFileAtomically(path, j.dump(1) + "\n");
-}
-
-CrackInventory readInventoryJson(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot open crack inventory");
-  nlohmann::json j;
-  try {
-    in >> j;
-  } catch (const std::exception& e) {
-    throw std::runtime_error(path + ": not valid JSON (" + e.what() + ")");
-  }
-  CrackInventory inv;
-  std::string where = path;
-  try {
-    inv.width_method = j.value("width_method", std::string("profile"));
-    inv.spacing_mm = j.value("spacing_mm", 10.0);
-    if (j.contains("views"))
-      for (std::size_t k = 0; k < j["views"].size(); ++k) {
-        where = path + ": views[" + std::to_string(k) + "]";
-        const auto& jv = j["views"][k];
-        ViewInfo v;
-        v.index = jv.at("index").get<int>();
-        v.stamp = jv.at("stamp_ns").get<TimeNs>();
-        v.image = jv.value("image", std::string());
-        v.mask = jv.value("mask", std::string());
-        v.samples = jv.value("samples", std::size_t{0});
-        v.good_samples = jv.value("good_samples", std::size_t{0});
-        const auto& T = jv.at("T_world_camera");
-        const auto& q = T.at("q_xyzw");
-        v.T_world_camera = makePose(Quat(q.at(3).get<double>(), q.at(0).get<double>(), q.at(1).get<double>(),
-                                         q.at(2).get<double>()).normalized(),
-                                    readVec3(T.at("t")));
-        inv.views.push_back(v);
-      }
-    if (!j.contains("cracks") || !j["cracks"].is_array()) throw std::runtime_error(path + ": no 'cracks' array");
-    for (std::size_t ci = 0; ci < j["cracks"].size(); ++ci) {
-      where = path + ": cracks[" + std::to_string(ci) + "]";
-      const auto& jc = j["cracks"][ci];
-      Crack c;
-      c.id = jc.at("id").get<int>();
-      c.length_mm = jc.at("length_mm").get<double>();
-      c.max_width_mm = jc.value("max_width_mm", 0.0);
-      c.mean_width_mm = jc.value("mean_width_mm", 0.0);
-      c.stations_measured = jc.value("stations_measured", std::size_t{0});
-      c.views = jc.value("views", std::vector<int>{});
-      for (const auto& p : jc.at("polyline")) c.polyline.push_back(readVec3(p));
-      for (std::size_t si = 0; si < jc.at("stations").size(); ++si) {
-        where = path + ": cracks[" + std::to_string(ci) + "].stations[" + std::to_string(si) + "]";
-        const auto& js = jc["stations"][si];
-        Station s;
-        s.id = js.at("id").get<int>();
-        s.crack_id = c.id;
-        s.s_mm = js.at("s_mm").get<double>();
-        s.p_world = readVec3(js.at("p"));
-        s.n_world = readVec3(js.at("n"));
-        s.tangent = readVec3(js.at("tangent"));
-        s.width_mm = readNum(js, "width_mm");
-        s.uncertainty_mm = readNum(js, "uncertainty_mm");
-        s.width_mask_mm = readNum(js, "width_mask_mm");
-        s.width_profile_mm = readNum(js, "width_profile_mm");
-        s.best_footprint_mm_per_px = js.value("best_footprint_mm_per_px", 0.0);
-        s.views_used = js.value("views_used", std::size_t{0});
-        s.views_seen = js.value("views_seen", std::size_t{0});
-        s.status = js.at("status").get<std::string>();
-        for (const auto& jv : js.value("views", nlohmann::json::array())) {
-          StationView v;
-          v.view = jv.at("view").get<int>();
-          v.pixel = readVec2(jv.at("pixel"));
-          v.edge_left_px = readVec2(jv.at("edge_left_px"));
-          v.edge_right_px = readVec2(jv.at("edge_right_px"));
-          v.width_mm = readNum(jv, "width_mm");
-          v.width_mask_mm = readNum(jv, "width_mask_mm");
-          v.width_profile_mm = readNum(jv, "width_profile_mm");
-          v.footprint_mm_per_px = jv.value("footprint_mm_per_px", 0.0);
-          v.view_angle_deg = jv.value("view_angle_deg", 0.0);
-          v.range_m = jv.value("range_m", 0.0);
-          v.weight = jv.value("weight", 0.0);
-          v.used = jv.value("used", false);
-          v.status = jv.value("status", std::string());
-          s.views.push_back(v);
-        }
-        c.stations.push_back(std::move(s));
-      }
-      inv.cracks.push_back(std::move(c));
-    }
-  } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(where + ": " + e.what());
-  }
-  return inv;
-}
-
-void writeInventoryCsv(const CrackInventory& inv, const std::string& path) {
-  std::ostringstream os;
-  os << "crack_id,station_id,s_mm,x,y,z,width_mm,uncertainty_mm,width_mask_mm,width_profile_mm,views_used,"
-        "views_seen,best_footprint_mm_per_px,status\n";
-  char buf[512];
-  auto f = [](double v) { return std::isfinite(v) ? v : std::nan(""); };
-  for (const auto& c : inv.cracks)
-    for (const auto& s : c.stations) {
-      std::snprintf(buf, sizeof(buf), "%d,%d,%.2f,%.6f,%.6f,%.6f,%.4f,%.4f,%.4f,%.4f,%zu,%zu,%.4f,%s\n", c.id, s.id,
-                    s.s_mm, s.p_world.x(), s.p_world.y(), s.p_world.z(), f(s.width_mm), f(s.uncertainty_mm),
-                    f(s.width_mask_mm), f(s.width_profile_mm), s.views_used, s.views_seen, s.best_footprint_mm_per_px,
-                    s.status.c_str());
-      os << buf;
-    }
-  writeFileAtomically(path, os.str());
 }
 
 }  // namespace crackscan::measure

@@ -25,6 +25,20 @@ struct InventoryOptions {
   void check() const;
 };
 
+/// The YAML keys of InventoryOptions (core/field_visitor.h).
+template <class V>
+void visitFields(InventoryOptions& o, V& v) {
+  v("link_distance_mm", o.link_distance_mm, "[mm] pieces with samples this close are one crack");
+  v("gap_distance_mm", o.gap_distance_mm, "[mm] piece ends this close link too");
+  v("voxel_mm", o.voxel_mm, "[mm] centre-line voxel");
+  v("graph_radius_mm", o.graph_radius_mm, "[mm] centre-line neighbour radius");
+  v("smooth_mm", o.smooth_mm, "[mm] centre-line smoothing half window");
+  v("min_length_mm", o.min_length_mm, "[mm] shorter cracks are dropped");
+  v("min_views", o.min_views, "cracks seen in fewer views are dropped");
+  v("locate_max_footprint_mm_per_px", o.locate_max_footprint_mm_per_px, "[mm/px] views used to locate the centre line");
+  v("locate_max_angle_deg", o.locate_max_angle_deg, "[deg] views used to locate the centre line");
+}
+
 /// One view's measurement of one station.
 struct StationView {
   int view = 0;                     ///< index into MeasureRun::views
@@ -97,6 +111,8 @@ CrackInventory buildInventory(const std::vector<ViewMeasurement>& views, const S
 /// Combines one station's per-view measurements (weighted median, weights by footprint and angle);
 /// sets width, uncertainty, status. Exposed for tests.
 void combineStationViews(Station& station, const StationOptions& options);
+
+// ---- files (inventory_io.cc)
 
 /// cracks.json (units, per crack: id, length, widths, polyline, stations with views; views list).
 void writeInventoryJson(const CrackInventory& inventory, const std::string& path);

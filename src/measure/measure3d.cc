@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <unordered_set>
 
+#include "core/voxel_key.h"
 #include "fusion/driver.h"
 
 namespace crackscan::measure {
@@ -29,10 +30,7 @@ std::vector<std::uint32_t> cropToCracks(const io::PointCloud& cloud, double crop
   const auto& lab = cloud.field("crack_label");
   std::unordered_set<std::int64_t> cells;
   auto key = [&](const Eigen::Vector3f& p, int dx, int dy, int dz) {
-    const auto m = [](long v) { return static_cast<std::int64_t>(v + (1 << 20)) & ((1 << 21) - 1); };
-    return (m(static_cast<long>(std::floor(p.x() / crop_m)) + dx) << 42) |
-           (m(static_cast<long>(std::floor(p.y() / crop_m)) + dy) << 21) |
-           m(static_cast<long>(std::floor(p.z() / crop_m)) + dz);
+    return static_cast<std::int64_t>(voxelKeyOf(p, crop_m, dx, dy, dz));
   };
   for (std::size_t i = 0; i < cloud.size(); ++i)
     if (lab[i] > 0.5)

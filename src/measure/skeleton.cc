@@ -7,6 +7,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "refine/mask_ops.h"
+
 namespace crackscan::measure {
 namespace {
 
@@ -19,49 +21,7 @@ constexpr std::array<int, 8> kDy{-1, -1, 0, 1, 1, 1, 0, -1};
 cv::Mat skeletonize(const cv::Mat& mask) {
   if (mask.empty()) return cv::Mat();
   if (mask.type() != CV_8UC1) throw std::invalid_argument("skeletonize: mask must be 8UC1");
-  // Work on a padded 0/1 copy so neighbour reads never leave the image.
-  cv::Mat img;
-  cv::copyMakeBorder(mask > 0, img, 1, 1, 1, 1, cv::BORDER_CONSTANT, 0);
-  img /= 255;
-  std::vector<cv::Point> fg;
-  cv::findNonZero(img, fg);
-  std::vector<cv::Point> del;
-  bool changed = true;
-  while (changed) {
-    changed = false;
-    for (int pass = 0; pass < 2; ++pass) {
-      del.clear();
-      for (const cv::Point& p : fg) {
-        if (!img.at<std::uint8_t>(p)) continue;
-        std::array<int, 8> v;
-        int b = 0;
-        for (int k = 0; k < 8; ++k) {
-          v[k] = img.at<std::uint8_t>(p.y + kDy[k], p.x + kDx[k]);
-          b += v[k];
-        }
-        if (b < 2 || b > 6) continue;
-        int a = 0;  // 0 -> 1 transitions around the pixel
-        for (int k = 0; k < 8; ++k) a += (v[k] == 0 && v[(k + 1) % 8] == 1);
-        if (a != 1) continue;
-        // P2 P4 P6 = N E S; P4 P6 P8 = E S W  (pass 0); P2 P4 P8, P2 P6 P8 (pass 1).
-        if (pass == 0) {
-          if (v[0] * v[2] * v[4] != 0 || v[2] * v[4] * v[6] != 0) continue;
-        } else {
-          if (v[0] * v[2] * v[6] != 0 || v[0] * v[4] * v[6] != 0) continue;
-        }
-        del.push_back(p);
-      }
-      for (const cv::Point& p : del) img.at<std::uint8_t>(p) = 0;
-      changed = changed || !del.empty();
-    }
-    // Drop deleted pixels from the work list.
-    std::size_t w = 0;
-    for (const cv::Point& p : fg)
-      if (img.at<std::uint8_t>(p)) fg[w++] = p;
-    fg.resize(w);
-  }
-  cv::Mat out = img(cv::Rect(1, 1, mask.cols, mask.rows)) * 255;
-  return out;
+  return refine::thin(mask);
 }
 
 std::vector<SkeletonPiece> traceSkeleton(const cv::Mat& skeleton, int min_pixels) {

@@ -11,6 +11,7 @@
 #include <numeric>
 #include <stdexcept>
 
+#include "core/srgb.h"
 #include "fusion/fusion.h"
 #include "fusion/visibility.h"
 #include "measure/skeleton.h"
@@ -100,7 +101,7 @@ std::vector<double> srgbToLinearLut() {
   std::vector<double> lut(256);
   for (int i = 0; i < 256; ++i) {
     const double c = i / 255.0;
-    lut[i] = c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4);
+    lut[i] = srgbToLinear(c);
   }
   return lut;
 }

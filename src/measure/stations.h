@@ -26,6 +26,7 @@ enum class WidthMethod {
 };
 std::string toString(WidthMethod m);
 WidthMethod widthMethodFromString(const std::string& s);  ///< "mask" or "profile"; throws otherwise
+inline void parseOption(const std::string& s, WidthMethod& m) { m = widthMethodFromString(s); }
 
 struct StationOptions {
   // Stations and skeleton.
@@ -78,6 +79,37 @@ struct StationOptions {
 
   void check() const;  ///< throws std::invalid_argument naming the field
 };
+
+/// The YAML keys of StationOptions (the measurement section; core/field_visitor.h).
+template <class V>
+void visitFields(StationOptions& o, V& v) {
+  v("spacing_mm", o.spacing_mm, "[mm] station spacing along the 3D crack (paper ~10 mm)");
+  v("sample_step_px", o.sample_step_px, "[px] per-view samples along each skeleton branch");
+  v("min_branch_px", o.min_branch_px, "[px] shorter skeleton branches are ignored");
+  v("direction_sigma_px", o.direction_sigma_px, "[px] Gaussian smoothing before the Sobel gradients");
+  v("direction_window_px", o.direction_window_px, "[px] structure-tensor window (odd)");
+  v("max_half_width_px", o.max_half_width_px, "[px] edge search limit on each side");
+  v("method", o.method, "profile (sub-pixel grey-level profile) | mask (mask edges)");
+  v("profile_crack_reflectance", o.profile.crack_reflectance, "rho: crack interior / background brightness");
+  v("profile_dip_threshold", o.profile.dip_threshold, "dip = samples deeper than this fraction of the deepest");
+  v("profile_dip_extension", o.profile.dip_extension, "[samples] added on each side of the dip");
+  v("profile_background_fraction", o.profile.background_fraction, "outer share of samples for the background");
+  v("profile_centre_search", o.profile.centre_search, "[samples] deepest point searched this far from the centre");
+  v("profile_lines", o.profile_lines, "parallel profiles averaged along the crack (odd)");
+  v("profile_margin_px", o.profile_margin_px, "[px] background samples beyond the mask edge");
+  v("linearize_srgb", o.linearize_srgb, "sRGB grey to linear before the profile");
+  v("plane_radius_mm", o.plane_radius_mm, "[mm] cloud points for the local plane");
+  v("min_plane_points", o.min_plane_points, "fewer: no plane (no-cloud)");
+  v("max_plane_rms_mm", o.max_plane_rms_mm, "[mm] worse plane fits are flagged");
+  v("max_depth_offset_mm", o.max_depth_offset_mm, "[mm] crack centre on the plane vs its depth-buffer point (bad-depth)");
+  v("zbuffer_scale", o.zbuffer_scale, "depth buffer / image resolution");
+  v("zbuffer_splat", o.zbuffer_splat, "[cells] each cloud point also fills its neighbours within this radius (no holes)");
+  v("visibility_tolerance_mm", o.visibility_tolerance_mm, "[mm] station visibility against the depth buffer");
+  v("max_footprint_mm_per_px", o.max_footprint_mm_per_px, "[mm/px] coarser views are not used");
+  v("max_view_angle_deg", o.max_view_angle_deg, "[deg] more oblique views are not used");
+  v("match_radius_mm", o.match_radius_mm, "[mm] a view's sample this close to a station measures it");
+  v("max_views", o.max_views, "best views kept per station");
+}
 
 /// One width sample in one view.
 struct ViewSample {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <random>
 
+#include "core/srgb.h"
 #include "measure/geometry.h"
 #include "measure/skeleton.h"
 
@@ -14,10 +15,7 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-double srgbEncode(double x) {
-  x = std::clamp(x, 0.0, 1.0);
-  return x <= 0.0031308 ? 12.92 * x : 1.055 * std::pow(x, 1.0 / 2.4) - 0.055;
-}
+double srgbEncode(double x) { return linearToSrgb(std::clamp(x, 0.0, 1.0)); }
 
 /// A camera looking at a plane with one straight crack of known width along the plane's u axis.
 struct SyntheticScene {

@@ -3,11 +3,12 @@
 #include <yaml-cpp/yaml.h>
 
 #include <fstream>
-#include <set>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
-#include "pipeline/options_fields.h"
+#include "core/options_yaml.h"
+#include "pipeline/stage_table.h"
 
 namespace crackscan::pipeline {
 namespace {
@@ -16,84 +17,8 @@ void require(bool ok, const std::string& field, const std::string& why) {
   if (!ok) throw std::invalid_argument(field + ": " + why);
 }
 
-// ---------------------------------------------------------------- visitors
-// Every section is described once (options_fields.h) by a function that calls
-// v(key, field, comment) for each field; reading, writing and key checking use it.
-
-/// Collects the key names of a section.
-struct KeyCollector {
-  std::set<std::string> keys;
-  template <class T>
-  void operator()(const char* key, T&, const char*) {
-    keys.insert(key);
-  }
-};
-
-/// Reads the keys present in a YAML map.
-struct Reader {
-  const YAML::Node& node;
-  std::string where;  // "file: section"
-  template <class T>
-  void operator()(const char* key, T& field, const char*) {
-    const YAML::Node v = node[key];
-    if (!v) return;
-    try {
-      read(v, field);
-    } catch (const YAML::Exception& e) {
-      throw std::runtime_error(where + "." + key + ": bad value '" + YAML::Dump(v) + "' (" + e.msg + ")");
-    } catch (const std::invalid_argument& e) {
-      throw std::runtime_error(where + "." + key + ": " + e.what());
-    }
-  }
-  template <class T>
-  static void read(const YAML::Node& v, T& field) {
-    field = v.as<T>();
-  }
-  static void read(const YAML::Node& v, fusion::VisibilityMethod& field) {
-    field = fusion::visibilityMethodFromString(v.as<std::string>());
-  }
-  static void read(const YAML::Node& v, measure::WidthMethod& field) {
-    field = measure::widthMethodFromString(v.as<std::string>());
-  }
-};
-
-/// Emits key: value  # comment.
-struct Writer {
-  YAML::Emitter& out;
-  template <class T>
-  void operator()(const char* key, T& field, const char* comment) {
-    out << YAML::Key << key << YAML::Value;
-    write(field);
-    if (comment && *comment) out << YAML::Comment(comment);
-  }
-  template <class T>
-  void write(const T& v) {
-    out << v;
-  }
-  void write(const double& v) {
-    // Shortest decimal that reads back to the same double.
-    std::string text;
-    for (int p = 6; p <= 17; ++p) {
-      std::ostringstream s;
-      s.precision(p);
-      s << v;
-      text = s.str();
-      if (std::stod(text) == v) break;
-    }
-    out << text;
-  }
-  void write(const std::string& v) {
-    if (v.empty()) out << YAML::DoubleQuoted << v;
-    else out << v;
-  }
-  void write(const std::vector<double>& v) {
-    out << YAML::Flow << YAML::BeginSeq;
-    for (double x : v) write(x);
-    out << YAML::EndSeq;
-  }
-  void write(const fusion::VisibilityMethod& v) { out << fusion::toString(v); }
-  void write(const measure::WidthMethod& v) { out << measure::toString(v); }
-};
+// Every section is described once, by the visitFields beside its struct; reading, writing, key
+// checking and the Markdown reference use it (core/options_yaml.h).
 
 struct Section {
   const char* name;
@@ -111,47 +36,38 @@ constexpr Section kSections[] = {
     {"report", "report.html"},
 };
 
-/// Calls f(visit-function) for the section `name` of `o`.
-template <class V>
-bool visitSection(const std::string& name, PipelineOptions& o, V& v) {
-  if (name == "odometry") visitFields(o.odometry, v);
-  else if (name == "cleaning") visitFields(o.cleaning, v);
-  else if (name == "keyframes") visitFields(o.keyframes, v);
-  else if (name == "segmentation") visitFields(o.segmentation, v);
-  else if (name == "refinement") visitFields(o.refinement, v);
-  else if (name == "fusion") visitFields(o.fusion, v);
-  else if (name == "measurement") visitFields(MeasurementSection{o.measurement}, v);
-  else if (name == "inventory") visitFields(o.measurement.inventory, v);
-  else if (name == "report") visitFields(o.report, v);
+/// Calls f(options struct of the section `name`); false for an unknown name.
+template <class F>
+bool withSection(const std::string& name, PipelineOptions& o, F&& f) {
+  if (name == "odometry") f(o.odometry);
+  else if (name == "cleaning") f(o.cleaning);
+  else if (name == "keyframes") f(o.keyframes);
+  else if (name == "segmentation") f(o.segmentation);
+  else if (name == "refinement") f(o.refinement);
+  else if (name == "fusion") f(o.fusion);
+  else if (name == "measurement") f(o.measurement);  // stations + cloud crop
+  else if (name == "inventory") f(o.measurement.inventory);
+  else if (name == "report") f(o.report);
   else return false;
   return true;
 }
 
+/// The sections in the order of the stage table (stage_table.h), each with its comment.
+std::vector<Section> orderedSections() {
+  std::vector<Section> v;
+  for (const auto& name : optionSections())
+    for (const auto& sec : kSections)
+      if (name == sec.name) v.push_back(sec);
+  return v;
+}
+
 std::string sectionNames() {
   std::string s;
-  for (const auto& sec : kSections) s += (s.empty() ? "" : ", ") + std::string(sec.name);
+  for (const auto& sec : orderedSections()) s += (s.empty() ? "" : ", ") + std::string(sec.name);
   return s;
 }
 
 }  // namespace
-
-void CleaningOptions::check() const {
-  require(crop == "none" || crop == "view" || crop == "path" || crop == "box", "crop",
-          "must be view, path, box or none, got '" + crop + "'");
-  require(view_max_depth_m > 0.1, "view_max_depth_m", "must be > 0.1 [m]");
-  require(crop_path_radius_m > 0, "crop_path_radius_m", "must be > 0 [m]");
-  if (crop == "box") {
-    require(crop_box.size() == 6, "crop_box", "needs 6 numbers xmin ymin zmin xmax ymax zmax [m]");
-    for (int i = 0; i < 3; ++i) require(crop_box[i] <= crop_box[i + 3], "crop_box", "min must not exceed max");
-  }
-  require(pre_voxel_m >= 0, "pre_voxel_m", "must be >= 0 [m] (0 = off)");
-  require(sor_k >= 0, "sor_k", "must be >= 0 (0 = off)");
-  require(sor_std_ratio > 0, "sor_std_ratio", "must be > 0");
-  require(!mls || mls_radius_m > 0, "mls_radius_m", "must be > 0 [m]");
-  require(!mls || (mls_order >= 0 && mls_order <= 4), "mls_order", "must be in 0..4");
-  require(voxel_m >= 0, "voxel_m", "must be >= 0 [m]");
-  require(normal_k >= 3, "normal_k", "must be >= 3");
-}
 
 void SegmentationOptions::check() const {
   require(downscale == 0 || downscale >= 1, "downscale", "must be 0 (automatic) or >= 1");
@@ -222,19 +138,12 @@ PipelineOptions parsePipelineOptions(const std::string& yaml, const std::string&
   if (!root.IsMap()) throw std::runtime_error(what + ": expected a map of sections (" + sectionNames() + ")");
   for (const auto& kv : root) {
     const std::string section = kv.first.as<std::string>();
-    KeyCollector keys;
-    if (!visitSection(section, o, keys))
+    if (!withSection(section, o, [](auto&) {}))
       throw std::runtime_error(what + ": unknown section '" + section + "' (sections: " + sectionNames() + ")");
     const YAML::Node& node = kv.second;
     if (node.IsNull()) continue;
     if (!node.IsMap()) throw std::runtime_error(what + ": section '" + section + "' must be a map of options");
-    for (const auto& f : node) {
-      const std::string key = f.first.as<std::string>();
-      if (!keys.keys.count(key))
-        throw std::runtime_error(what + ": unknown key '" + section + "." + key + "'");
-    }
-    Reader reader{node, what + ": " + section};
-    visitSection(section, o, reader);
+    withSection(section, o, [&](auto& fields) { options_yaml::readFields(node, fields, what, section); });
   }
   try {
     o.check();
@@ -257,14 +166,28 @@ std::string toYaml(const PipelineOptions& options) {
   YAML::Emitter out;
   out << YAML::Comment("crackscan run options (docs/pipeline.md). Every key is optional; units in brackets.");
   out << YAML::BeginMap;
-  for (const auto& sec : kSections) {
+  for (const auto& sec : orderedSections()) {
     out << YAML::Key << sec.name << YAML::Comment(sec.comment) << YAML::Value << YAML::BeginMap;
-    Writer w{out};
-    visitSection(sec.name, o, w);
+    withSection(sec.name, o, [&](auto& fields) { options_yaml::writeFields(out, fields); });
     out << YAML::EndMap;
   }
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";
+}
+
+std::string toMarkdown(const PipelineOptions& options) {
+  PipelineOptions o = options;
+  std::string md =
+      "# Options of `crackscan run`\n\n"
+      "Generated by `crackscan run --print-config --markdown > docs/options.md` from the field lists\n"
+      "beside each options struct; a test fails when this file is stale. Every key is optional in a\n"
+      "`--config` YAML (sections as below, see configs/examples/pipeline.yaml); `crackscan odometry\n"
+      "--config` reads the `odometry` section. The values are the defaults of `crackscan run`.\n";
+  for (const auto& sec : orderedSections()) {
+    md += "\n## " + std::string(sec.name) + "\n\n" + sec.comment + "\n\n";
+    withSection(sec.name, o, [&](auto& fields) { md += options_yaml::markdownTable(fields); });
+  }
+  return md;
 }
 
 }  // namespace crackscan::pipeline

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "cloud/clean.h"
+#include "core/field_visitor.h"
 #include "fusion/options.h"
 #include "lio/options.h"
 #include "measure/inventory.h"
@@ -17,27 +18,8 @@
 
 namespace crackscan::pipeline {
 
-/// Map cleaning as the pipeline runs it: crop, optional voxel pre-thinning, then cloud::cleanCloud.
-struct CleaningOptions {
-  /// "view": keep points some camera position along the trajectory sees within view_max_depth_m
-  /// (frustum test on 2 cm voxels); "path": within crop_path_radius_m of the camera path;
-  /// "box": inside crop_box; "none".
-  std::string crop = "view";
-  double view_max_depth_m = 1.5;    ///< [m] crop: view
-  double crop_path_radius_m = 1.0;  ///< [m] crop: path
-  std::vector<double> crop_box;     ///< [m] xmin ymin zmin xmax ymax zmax (world; crop: box)
-  /// [m] voxel-centroid thinning before SOR/MLS (0 = off). The dense LiDAR map holds millions of
-  /// points per m^2 whose 5 mm range noise MLS smooths anyway; thinning bounds SOR/MLS time.
-  double pre_voxel_m = 0.003;
-  int sor_k = 60;                ///< SOR neighbours (paper K = 60; 0 = off)
-  double sor_std_ratio = 1.0;    ///< SOR N (paper N = 1)
-  bool mls = true;               ///< Moving Least Squares smoothing + projection
-  double mls_radius_m = 0.02;    ///< [m] MLS search radius (reference code 0.03; 0.02 is 2x faster, see docs)
-  int mls_order = 2;             ///< MLS polynomial order (reference code 2)
-  double voxel_m = 0.0;          ///< [m] voxel thinning after MLS (0 = off)
-  int normal_k = 20;             ///< neighbours for normals when MLS is off
-  void check() const;            ///< throws std::invalid_argument naming the field
-};
+/// Map cleaning: the struct, defaults and keys `crackscan clean` uses (cloud/clean.h).
+using CleaningOptions = cloud::CleanOptions;
 
 /// Base crack segmentation of the keyframe images.
 struct SegmentationOptions {
@@ -63,6 +45,20 @@ struct SegmentationOptions {
   void check() const;
 };
 
+template <class V>
+void visitFields(SegmentationOptions& o, V& v) {
+  v("model", o.model, "model .pt (\"\" = models/crackseg-default.pt)");
+  v("masks_dir", o.masks_dir, "use these crack maps (<stamp>.png) instead of the model (\"\" = model)");
+  v("downscale", o.downscale, "run the network at 1/downscale resolution (0 = automatic)");
+  v("auto_width_px", o.auto_width_px, "[px] automatic downscale: about this image width");
+  v("tile", o.tile, "[px] tile side");
+  v("overlap", o.overlap, "[px] tile overlap");
+  v("tile_batch", o.tile_batch, "tiles per forward pass");
+  v("threshold", o.threshold, "probability threshold (< 0: the model's)");
+  v("shape_filter", o.shape_filter, "remove long straight lines (joints, saw cuts) and compact blobs (pores) from the masks");
+  v("threads", o.threads, "LibTorch threads");
+}
+
 /// Prompt-based refinement of the base masks (src/refine, docs/refinement.md).
 struct RefinementOptions {
   std::string method = "classic";  ///< none | classic (no weights needed) | sam (needs a checkpoint)
@@ -78,6 +74,20 @@ struct RefinementOptions {
   void check() const;
 };
 
+template <class V>
+void visitFields(RefinementOptions& o, V& v) {
+  v("method", o.method, "none | classic | sam");
+  v("sam_checkpoint", o.sam_checkpoint, "SAM checkpoint (method sam; also --sam-checkpoint)");
+  v("sam_model", o.sam_model, "vit_b | vit_l | vit_h | vit_t");
+  v("merge", o.merge, "union | replace: how accepted crops enter the final mask");
+  visitFields(o.refine, v);
+  auto classic = prefixKeys(v, "classic_");
+  visitFields(o.classic, classic);
+  v("ridge_tracking", o.ridge_tracking, "follow the dark ridge beyond the masks' ends (thin crack tails)");
+  auto ridge = prefixKeys(v, "ridge_");
+  visitFields(o.ridge, ridge);
+}
+
 /// 3D measurement (src/measure): stations, multi-view combination, inventory.
 struct MeasurementOptions {
   measure::StationOptions stations;    ///< section "measurement"
@@ -86,6 +96,13 @@ struct MeasurementOptions {
   double cloud_crop_m = 0.05;
   void check() const;
 };
+
+/// The "measurement" section: the station options and the cloud crop ("inventory" is its own section).
+template <class V>
+void visitFields(MeasurementOptions& o, V& v) {
+  visitFields(o.stations, v);
+  v("cloud_crop_m", o.cloud_crop_m, "[m] plane points only this close to crack points (0 = all)");
+}
 
 /// The HTML report.
 struct ReportOptions {
@@ -97,6 +114,16 @@ struct ReportOptions {
   double gt_width_threshold_mm = 0.0;  ///< [mm] table 6 lists reference stations at least this wide
   void check() const;
 };
+
+template <class V>
+void visitFields(ReportOptions& o, V& v) {
+  v("overview_px", o.overview_px, "[px] long side of the overview renderings");
+  v("crops_per_crack", o.crops_per_crack, "image crops shown per crack");
+  v("crop_px", o.crop_px, "[px] side of a crop");
+  v("gt_match_radius_mm", o.gt_match_radius_mm, "[mm] --gt: station match radius");
+  v("gt_align", o.gt_align, "--gt: run frame to ground truth by se3 (trajectory fit) or first (first pose)");
+  v("gt_width_threshold_mm", o.gt_width_threshold_mm, "[mm] --gt: table 6 lists references at least this wide");
+}
 
 struct PipelineOptions {
   lio::LioOptions odometry = defaultOdometryOptions();
@@ -123,5 +150,8 @@ PipelineOptions parsePipelineOptions(const std::string& yaml, const std::string&
                                      const PipelineOptions& base = {});
 /// Every option with its value and a comment (unit, meaning): what `--print-config` prints.
 std::string toYaml(const PipelineOptions& options);
+/// The same as a Markdown reference (docs/options.md: `crackscan run --print-config --markdown`):
+/// one table per section with key, value, unit and meaning.
+std::string toMarkdown(const PipelineOptions& options);
 
 }  // namespace crackscan::pipeline

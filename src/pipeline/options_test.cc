@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <sstream>
 #include <string>
 
 #include "pipeline/options.h"
@@ -107,6 +109,40 @@ TEST(PipelineOptions, MissingFileIsNamed) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/run.yaml"), std::string::npos);
   }
+}
+
+std::string readSourceFile(const std::string& relative) {
+  std::ifstream in(std::string(CRACKSCAN_TEST_SOURCE_DIR) + "/" + relative);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+TEST(PipelineOptions, OptionsReferenceIsCurrent) {
+  const std::string doc = readSourceFile("docs/options.md");
+  ASSERT_FALSE(doc.empty()) << "docs/options.md is missing";
+  EXPECT_TRUE(doc == toMarkdown(PipelineOptions{}))
+      << "docs/options.md is stale: regenerate it with\n"
+         "  build/src/app/crackscan run --print-config --markdown > docs/options.md";
+}
+
+TEST(PipelineOptions, MarkdownListsEveryKey) {
+  const std::string md = toMarkdown(PipelineOptions{});
+  EXPECT_NE(md.find("## odometry"), std::string::npos);
+  EXPECT_NE(md.find("| `map_cell_m` | `0.25` | m |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| `visibility` | `zbuffer` |  | zbuffer \\| hpr |"), std::string::npos);
+  EXPECT_NE(md.find("| `classic_scales_px` | `[1, 1.5, 2, 3]` | px |"), std::string::npos);
+  EXPECT_NE(md.find("| `qa_tau_w` |"), std::string::npos);
+  EXPECT_NE(md.find("| `ridge_step_px` |"), std::string::npos);
+  EXPECT_NE(md.find("| `cloud_crop_m` |"), std::string::npos);
+}
+
+TEST(PipelineOptions, ExampleConfigLoads) {
+  const std::string path = std::string(CRACKSCAN_TEST_SOURCE_DIR) + "/configs/examples/pipeline.yaml";
+  PipelineOptions o;
+  ASSERT_NO_THROW(o = loadPipelineOptions(path));
+  // The example spells out the defaults, so loading it changes nothing.
+  EXPECT_EQ(toYaml(o), toYaml(PipelineOptions{}));
 }
 
 }  // namespace

@@ -1,7 +1,8 @@
 #pragma once
-// `crackscan run`: odometry (or a handed-in trajectory) -> cleaning -> keyframes -> segmentation
-// -> refinement -> fusion -> measurement -> report, each stage writing into its own folder of
-// --out with a manifest, so that a run can resume from any stage (docs/pipeline.md).
+// `crackscan run`: the stages of the stage table (stage_table.h: odometry or a handed-in
+// trajectory -> cleaning -> keyframes -> segmentation -> refinement -> fusion -> measurement ->
+// report), each writing into its own folder of --out with a manifest, so that a run can resume
+// from any stage (docs/pipeline.md).
 #include <nlohmann/json.hpp>
 
 #include <memory>
@@ -9,7 +10,6 @@
 #include <string>
 #include <vector>
 
-#include "io/point_cloud.h"
 #include "pipeline/options.h"
 #include "pipeline/report.h"
 #include "pipeline/stages.h"
@@ -39,9 +39,9 @@ struct RunResult {
 /// std::runtime_error naming the file / topic / field on bad input.
 RunResult runPipeline(const RunInputs& inputs, const PipelineOptions& options);
 
-/// Voxel-centroid thinning: one point per occupied voxel of `leaf_m`, at the mean position, every
-/// field averaged. Points are kept in order of first occurrence.
-io::PointCloud voxelThin(const io::PointCloud& cloud, double leaf_m);
+/// Whether a stage from `inputs.from` on reads the recording (StageDef::reads_recording): then
+/// --recording is required.
+bool needsRecording(const RunInputs& inputs);
 
 /// The simulated scene of a ground-truth folder (`crackscan simulate --out`: its scene.yaml), for
 /// ray casts (occlusion, stand-off). The rig section is left out when the file cannot be read as it

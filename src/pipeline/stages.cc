@@ -1,7 +1,6 @@
 #include "pipeline/stages.h"
 
 #include <algorithm>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -11,63 +10,33 @@
 namespace crackscan::pipeline {
 namespace fs = std::filesystem;
 
-namespace {
-constexpr const char* kNames[kStageCount] = {"odometry",   "cleaning", "keyframes",   "segmentation",
-                                             "refinement", "fusion",   "measurement", "report"};
-}  // namespace
+const char* toString(Stage s) { return s.def().name.c_str(); }
 
-const char* toString(Stage s) { return kNames[static_cast<int>(s)]; }
-
-Stage stageFromString(const std::string& s) {
-  for (int i = 0; i < kStageCount; ++i)
-    if (s == kNames[i]) return static_cast<Stage>(i);
-  std::string all;
-  for (const char* n : kNames) all += (all.empty() ? "" : ", ") + std::string(n);
-  throw std::invalid_argument("unknown stage '" + s + "' (stages: " + all + ")");
-}
+Stage stageFromString(const std::string& s) { return Stage(stageIndex(s)); }
 
 std::vector<Stage> allStages() {
   std::vector<Stage> v;
-  for (int i = 0; i < kStageCount; ++i) v.push_back(static_cast<Stage>(i));
+  for (std::size_t i = 0; i < stageTable().size(); ++i) v.push_back(Stage(i));
   return v;
 }
 
-std::string stageDir(Stage s) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%02d-%s", static_cast<int>(s) + 1, toString(s));
-  return buf;
-}
+std::string stageDir(Stage s) { return s.def().folder; }
 
 std::vector<std::string> requiredInputs(Stage stage) {
-  using F = StageFiles;
-  switch (stage) {
-    case Stage::kOdometry: return {};
-    case Stage::kCleaning: return {F::kTrajectory, F::kDenseMap};
-    case Stage::kKeyframes: return {F::kTrajectory, F::kCleanCloud};
-    case Stage::kSegmentation: return {F::kKeyframes, F::kKeyframeImages, F::kCalibration};
-    case Stage::kRefinement: return {F::kKeyframes, F::kKeyframeImages, F::kBaseMasks};
-    case Stage::kFusion: return {F::kTrajectory, F::kCleanCloud, F::kKeyframes, F::kKeyframeImages, F::kMasks, F::kCalibration};
-    case Stage::kMeasurement: return {F::kKeyframes, F::kKeyframeImages, F::kMasks, F::kFusedCloud, F::kCalibration};
-    case Stage::kReport:
-      return {F::kTrajectory, F::kKeyframes, F::kKeyframeImages, F::kMasks, F::kFusedCloud, F::kMeasurement,
-              F::kCalibration};
-  }
-  return {};
+  std::vector<std::string> v;
+  for (const auto& ref : stage.def().inputs) v.push_back(stageFile(ref));
+  return v;
 }
 
 void validateResume(const std::string& out_dir, Stage stage) {
   std::error_code ec;
-  for (const std::string& rel : requiredInputs(stage)) {
-    const fs::path p = fs::path(out_dir) / rel;
+  for (const std::string& ref : stage.def().inputs) {
+    const fs::path p = fs::path(out_dir) / stageFile(ref);
     if (fs::exists(p, ec)) continue;
-    // The stage that writes it is named by the folder prefix "NN-name".
-    const std::string folder = rel.substr(0, rel.find('/'));
-    Stage writer = Stage::kOdometry;
-    for (Stage s : allStages())
-      if (stageDir(s) == folder) writer = s;
+    const std::string writer = ref.substr(0, ref.find('/'));
     throw std::runtime_error("cannot resume from stage '" + std::string(toString(stage)) + "': " + p.string() +
-                             " is missing (written by stage '" + toString(writer) + "'); use --from " +
-                             toString(writer) + " or earlier");
+                             " is missing (written by stage '" + writer + "'); use --from " + writer +
+                             " or earlier");
   }
 }
 

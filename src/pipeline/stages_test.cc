@@ -2,10 +2,13 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include "core/atomic_file.h"
 #include "io/point_cloud.h"
+#include "pipeline/options.h"
 #include "pipeline/pipeline.h"
+#include "pipeline/stage_table.h"
 #include "pipeline/stages.h"
 
 namespace crackscan::pipeline {
@@ -24,10 +27,12 @@ void touch(const fs::path& p) {
   std::ofstream(p) << "x";
 }
 
+Stage named(const char* s) { return stageFromString(s); }
+
 TEST(Stages, NamesRoundTripAndUnknownIsListed) {
   for (Stage s : allStages()) EXPECT_EQ(stageFromString(toString(s)), s);
-  EXPECT_EQ(stageDir(Stage::kOdometry), "01-odometry");
-  EXPECT_EQ(stageDir(Stage::kReport), "08-report");
+  EXPECT_EQ(stageDir(named("odometry")), "01-odometry");
+  EXPECT_EQ(stageDir(named("report")), "08-report");
   try {
     stageFromString("fusoin");
     FAIL();
@@ -37,7 +42,63 @@ TEST(Stages, NamesRoundTripAndUnknownIsListed) {
   }
 }
 
+TEST(StageTable, OrderFoldersAndFilesAreToday) {
+  // The run order and the folder names of existing runs (--from on an old --out must keep working).
+  const std::vector<std::pair<std::string, std::string>> expected = {
+      {"odometry", "01-odometry"}, {"cleaning", "02-cleaning"},     {"keyframes", "03-keyframes"},
+      {"segmentation", "04-segmentation"}, {"refinement", "05-refinement"}, {"fusion", "06-fusion"},
+      {"measurement", "07-measurement"},   {"report", "08-report"}};
+  const auto& t = stageTable();
+  ASSERT_EQ(t.size(), expected.size());
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    EXPECT_EQ(t[i].name, expected[i].first);
+    EXPECT_EQ(t[i].folder, expected[i].second);
+    EXPECT_NE(t[i].run, nullptr) << t[i].name;
+  }
+  EXPECT_EQ(StageFiles::kTrajectory, "01-odometry/trajectory_imu.tum");
+  EXPECT_EQ(StageFiles::kKeyframeImages, "03-keyframes/images");
+  EXPECT_EQ(StageFiles::kMasks, "05-refinement/masks");
+  EXPECT_EQ(StageFiles::kMeasurement, "07-measurement/measurement.json");
+  EXPECT_EQ(stageFile("fusion/fused.ply"), "06-fusion/fused.ply");
+  EXPECT_THROW(stageFile("fusion/nothing.ply"), std::invalid_argument);
+  EXPECT_THROW(stageFile("fusoin/fused.ply"), std::invalid_argument);
+  EXPECT_THROW(stageFile("fused.ply"), std::invalid_argument);
+  // The --print-config sections, in the table's order.
+  EXPECT_EQ(optionSections(), (std::vector<std::string>{"odometry", "cleaning", "keyframes", "segmentation", "refinement",
+                                                        "fusion", "measurement", "inventory", "report"}));
+}
+
+TEST(StageTable, PrintConfigListsTheTablesSectionsInOrder) {
+  const std::string yaml = toYaml(PipelineOptions{});
+  std::size_t at = 0;
+  for (const auto& sec : optionSections()) {
+    EXPECT_NO_THROW(parsePipelineOptions(sec + ":\n", "t.yaml")) << sec;
+    const std::size_t p = yaml.find("\n" + sec + ":", at);
+    ASSERT_NE(p, std::string::npos) << sec << " missing or out of order in --print-config";
+    at = p + 1;
+  }
+}
+
+TEST(StageTable, NamesFoldersAndOutputsAreUnique) {
+  std::set<std::string> names, folders, products;
+  for (const auto& d : stageTable()) {
+    EXPECT_TRUE(names.insert(d.name).second) << d.name;
+    EXPECT_TRUE(folders.insert(d.folder).second) << d.folder;
+    EXPECT_EQ(d.name.find('/'), std::string::npos) << d.name;
+    std::set<std::string> own;
+    for (const auto& o : d.outputs) EXPECT_TRUE(own.insert(o).second) << d.name << ": " << o;
+    for (const auto& p : d.products) EXPECT_TRUE(products.insert(p).second) << d.name << ": " << p;
+  }
+}
+
 TEST(Stages, RequiredInputsComeFromEarlierStages) {
+  const auto& t = stageTable();
+  for (std::size_t i = 0; i < t.size(); ++i)
+    for (const auto& ref : t[i].inputs) {
+      const std::string writer = ref.substr(0, ref.find('/'));
+      EXPECT_LT(stageIndex(writer), i) << t[i].name << " reads " << ref;
+      EXPECT_NO_THROW(stageFile(ref)) << t[i].name << " reads " << ref << ", which " << writer << " does not list";
+    }
   for (Stage s : allStages())
     for (const auto& f : requiredInputs(s)) {
       bool earlier = false;
@@ -45,24 +106,33 @@ TEST(Stages, RequiredInputsComeFromEarlierStages) {
         if (w < s && f.rfind(stageDir(w) + "/", 0) == 0) earlier = true;
       EXPECT_TRUE(earlier) << toString(s) << " needs " << f;
     }
-  EXPECT_TRUE(requiredInputs(Stage::kOdometry).empty());
+  EXPECT_TRUE(requiredInputs(named("odometry")).empty());
+}
+
+TEST(Stages, TheRecordingIsNeededUpToTheKeyframes) {
+  RunInputs in;
+  EXPECT_TRUE(needsRecording(in));
+  in.from = named("keyframes");
+  EXPECT_TRUE(needsRecording(in));
+  in.from = named("segmentation");
+  EXPECT_FALSE(needsRecording(in));
 }
 
 TEST(Stages, ResumeNamesTheMissingFileAndItsStage) {
   const fs::path d = tempDir("resume");
-  EXPECT_NO_THROW(validateResume(d.string(), Stage::kOdometry));
+  EXPECT_NO_THROW(validateResume(d.string(), named("odometry")));
   try {
-    validateResume(d.string(), Stage::kFusion);
+    validateResume(d.string(), named("fusion"));
     FAIL();
   } catch (const std::runtime_error& e) {
     const std::string m = e.what();
-    EXPECT_NE(m.find("01-odometry/trajectory_imu.tum"), std::string::npos) << m;
-    EXPECT_NE(m.find("'odometry'"), std::string::npos) << m;
+    EXPECT_EQ(m, "cannot resume from stage 'fusion': " + (d / "01-odometry/trajectory_imu.tum").string() +
+                     " is missing (written by stage 'odometry'); use --from odometry or earlier");
   }
-  for (const auto& f : requiredInputs(Stage::kFusion))
+  for (const auto& f : requiredInputs(named("fusion")))
     if (f != StageFiles::kMasks) touch(d / f);
   try {
-    validateResume(d.string(), Stage::kFusion);
+    validateResume(d.string(), named("fusion"));
     FAIL();
   } catch (const std::runtime_error& e) {
     const std::string m = e.what();
@@ -70,7 +140,7 @@ TEST(Stages, ResumeNamesTheMissingFileAndItsStage) {
     EXPECT_NE(m.find("--from refinement"), std::string::npos) << m;
   }
   fs::create_directories(d / StageFiles::kMasks);
-  EXPECT_NO_THROW(validateResume(d.string(), Stage::kFusion));
+  EXPECT_NO_THROW(validateResume(d.string(), named("fusion")));
   fs::remove_all(d);
 }
 
@@ -78,42 +148,25 @@ TEST(Stages, ManifestRoundTripAndClear) {
   const fs::path d = tempDir("manifest");
   Manifest m;
   m.inputs = {{"recording", "r.bag"}};
-  m.set({Stage::kCleaning, "done", 2.5, {"02-cleaning/cloud_clean.ply"}, {{"points", 10}}});
-  m.set({Stage::kOdometry, "handed-in", 1.0, {}, {}});
-  m.set({Stage::kFusion, "done", 3.0, {}, {}});
+  m.set({named("cleaning"), "done", 2.5, {"02-cleaning/cloud_clean.ply"}, {{"points", 10}}});
+  m.set({named("odometry"), "handed-in", 1.0, {}, {}});
+  m.set({named("fusion"), "done", 3.0, {}, {}});
   m.save(d.string());
   Manifest b = Manifest::load(d.string());
   ASSERT_EQ(b.records.size(), 3u);
-  EXPECT_EQ(b.records[0].stage, Stage::kOdometry);  // kept in stage order
+  EXPECT_EQ(b.records[0].stage, named("odometry"));  // kept in stage order
   EXPECT_EQ(b.records[0].status, "handed-in");
-  ASSERT_NE(b.find(Stage::kCleaning), nullptr);
-  EXPECT_DOUBLE_EQ(b.find(Stage::kCleaning)->seconds, 2.5);
-  EXPECT_EQ(b.find(Stage::kCleaning)->summary["points"], 10);
+  ASSERT_NE(b.find(named("cleaning")), nullptr);
+  EXPECT_DOUBLE_EQ(b.find(named("cleaning"))->seconds, 2.5);
+  EXPECT_EQ(b.find(named("cleaning"))->summary["points"], 10);
   EXPECT_EQ(b.inputs["recording"], "r.bag");
-  b.clearFrom(Stage::kCleaning);
+  b.clearFrom(named("cleaning"));
   EXPECT_EQ(b.records.size(), 1u);
-  EXPECT_EQ(b.find(Stage::kFusion), nullptr);
+  EXPECT_EQ(b.find(named("fusion")), nullptr);
   // A broken manifest is an error naming it.
   std::ofstream(d / "manifest.json") << "{not json";
   EXPECT_THROW(Manifest::load(d.string()), std::runtime_error);
   fs::remove_all(d);
-}
-
-TEST(Pipeline, VoxelThinAveragesPointsAndFieldsButKeepsARealTime) {
-  io::PointCloud c;
-  c.xyz = {{0.0001f, 0.0001f, 0}, {0.0009f, 0.0009f, 0}, {0.0105f, 0, 0}};
-  c.setField("intensity", {10, 20, 40});
-  c.setField("time", {3.0, 117.0, 50.0}, io::ScalarType::kFloat64);  // seen at a loop's start and end
-  const io::PointCloud t = voxelThin(c, 0.001);
-  ASSERT_EQ(t.size(), 2u);
-  EXPECT_NEAR(t.xyz[0].x(), 0.0005, 1e-6);
-  EXPECT_DOUBLE_EQ(t.field("intensity")[0], 15);
-  EXPECT_DOUBLE_EQ(t.field("intensity")[1], 40);
-  // The time stays a real observation (the first), not the mean of 60 s, when the sensor was elsewhere.
-  EXPECT_DOUBLE_EQ(t.field("time")[0], 3.0);
-  EXPECT_DOUBLE_EQ(t.field("time")[1], 50.0);
-  EXPECT_EQ(voxelThin(io::PointCloud{}, 0.01).size(), 0u);
-  EXPECT_THROW(voxelThin(c, 0), std::invalid_argument);
 }
 
 TEST(Pipeline, BadInputsAreNamed) {

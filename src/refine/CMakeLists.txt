@@ -5,9 +5,3 @@ crackscan_add_library(crackscan_refine
   DEPS crackscan_core opencv_core opencv_imgproc nlohmann_json::nlohmann_json)
 crackscan_add_test(refine_test SOURCES refine_test.cc DEPS crackscan_refine)
 crackscan_add_test(ridge_tracking_test SOURCES ridge_tracking_test.cc DEPS crackscan_refine)
-if(CRACKSCAN_BUILD_BENCHMARKS)
-  # Ridge tracking time per keyframe: ridge_bench IMAGE MASK [REPEATS].
-  add_executable(ridge_bench ridge_bench.cc)
-  target_link_libraries(ridge_bench PRIVATE crackscan_refine opencv_imgcodecs)
-  crackscan_set_warnings(ridge_bench)
-endif()

@@ -36,6 +36,18 @@ struct ClassicOptions {
   void check() const;             ///< throws std::invalid_argument naming the field
 };
 
+/// The YAML keys of ClassicOptions (core/field_visitor.h).
+template <class V>
+void visitFields(ClassicOptions& o, V& v) {
+  v("scales_px", o.scales_px, "[px] Hessian scales of the line filter");
+  v("prior_weight", o.prior_weight, "crackness = w base prob + (1 - w) vesselness");
+  v("grow_threshold", o.grow_threshold, "growth joins pixels with crackness >= this");
+  v("grow_band_px", o.grow_band_px, "[px] growth stays this close to the base mask");
+  v("min_contrast", o.min_contrast, "growth needs this much local darkening");
+  v("max_gap_px", o.max_gap_px, "[px] longest bridge between fragments");
+  v("bridge_min_crackness", o.bridge_min_crackness, "mean crackness along a bridge");
+}
+
 /// Frangi vesselness (Frangi et al. 1998) of line structures, max over scales, CV_32F in [0, 1].
 /// `grey`: CV_8U or CV_32F, one channel.
 cv::Mat vesselness(const cv::Mat& grey, const ClassicOptions& opt);

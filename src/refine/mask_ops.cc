@@ -31,36 +31,39 @@ double maxEdt(const cv::Mat& mask) {
 cv::Mat thin(const cv::Mat& mask) {
   // Zhang & Suen (1984): two sub-iterations deleting boundary pixels with 2..6 neighbours and one
   // 0->1 transition, with the (P2,P4,P6)/(P4,P6,P8) and (P2,P4,P8)/(P2,P6,P8) conditions.
+  if (mask.empty()) return cv::Mat();
+  // Neighbours P2..P9 clockwise from north: N, NE, E, SE, S, SW, W, NW.
+  static constexpr int kDx[8] = {0, 1, 1, 1, 0, -1, -1, -1};
+  static constexpr int kDy[8] = {-1, -1, 0, 1, 1, 1, 0, -1};
+  // A padded 0/1 copy so neighbour reads never leave the image.
   cv::Mat img;
   cv::copyMakeBorder(toBinary(mask) / 255, img, 1, 1, 1, 1, cv::BORDER_CONSTANT, 0);
+  std::vector<cv::Point> fg;  // the pixels still set, in row-major order (the scan order)
+  cv::findNonZero(img, fg);
   std::vector<cv::Point> del;
   bool changed = true;
   while (changed) {
     changed = false;
     for (int pass = 0; pass < 2; ++pass) {
       del.clear();
-      for (int y = 1; y < img.rows - 1; ++y) {
-        const uchar* up = img.ptr<uchar>(y - 1);
-        const uchar* mid = img.ptr<uchar>(y);
-        const uchar* dn = img.ptr<uchar>(y + 1);
-        for (int x = 1; x < img.cols - 1; ++x) {
-          if (!mid[x]) continue;
-          // Neighbours clockwise from north: P2..P9.
-          const int p[8] = {up[x], up[x + 1], mid[x + 1], dn[x + 1], dn[x], dn[x - 1], mid[x - 1], up[x - 1]};
-          int b = 0, a = 0;
-          for (int i = 0; i < 8; ++i) {
-            b += p[i];
-            if (!p[i] && p[(i + 1) % 8]) ++a;
-          }
-          if (b < 2 || b > 6 || a != 1) continue;
-          const bool c1 = pass == 0 ? !(p[0] && p[2] && p[4]) : !(p[0] && p[2] && p[6]);
-          const bool c2 = pass == 0 ? !(p[2] && p[4] && p[6]) : !(p[0] && p[4] && p[6]);
-          if (c1 && c2) del.emplace_back(x, y);
-        }
+      for (const cv::Point& q : fg) {
+        if (!img.at<uchar>(q)) continue;
+        int p[8];
+        int b = 0, a = 0;
+        for (int i = 0; i < 8; ++i) b += p[i] = img.at<uchar>(q.y + kDy[i], q.x + kDx[i]);
+        for (int i = 0; i < 8; ++i) a += !p[i] && p[(i + 1) % 8];
+        if (b < 2 || b > 6 || a != 1) continue;
+        const bool c1 = pass == 0 ? !(p[0] && p[2] && p[4]) : !(p[0] && p[2] && p[6]);
+        const bool c2 = pass == 0 ? !(p[2] && p[4] && p[6]) : !(p[0] && p[4] && p[6]);
+        if (c1 && c2) del.push_back(q);
       }
       for (const auto& q : del) img.at<uchar>(q) = 0;
       if (!del.empty()) changed = true;
     }
+    std::size_t w = 0;
+    for (const cv::Point& q : fg)
+      if (img.at<uchar>(q)) fg[w++] = q;
+    fg.resize(w);
   }
   return img(cv::Rect(1, 1, mask.cols, mask.rows)) * 255;
 }

@@ -38,6 +38,20 @@ struct PromptOptions {
   void check() const;  ///< throws std::invalid_argument naming the field
 };
 
+/// The YAML keys of PromptOptions (core/field_visitor.h).
+template <class V>
+void visitFields(PromptOptions& o, V& v) {
+  v("cluster_dilation_px", o.cluster_dilation_px, "[px] dilation grouping crack pixels into key areas");
+  v("min_cluster_pixels", o.min_cluster_pixels, "[px] smaller key areas are dropped");
+  v("crop_margin_px", o.crop_margin_px, "[px] margin around a key area");
+  v("min_crop_px", o.min_crop_px, "[px] smallest crop side");
+  v("max_crop_px", o.max_crop_px, "[px] largest crop side (larger areas are tiled)");
+  v("top_k", o.top_k, "ridge points kept by EDT before sampling (0 = all)");
+  v("min_spacing_px", o.min_spacing_px, "[px] minimum distance between positive prompts");
+  v("max_positive", o.max_positive, "positive prompts per crop");
+  v("max_negative", o.max_negative, "negative prompts per crop");
+}
+
 /// A key area: one cluster of base crack pixels.
 struct KeyArea {
   cv::Rect box;            ///< bounding box of the dilated cluster [image px]

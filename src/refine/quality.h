@@ -21,6 +21,16 @@ struct QaOptions {
   void check() const;             ///< throws std::invalid_argument naming the field
 };
 
+/// The YAML keys of QaOptions (core/field_visitor.h).
+template <class V>
+void visitFields(QaOptions& o, V& v) {
+  v("tau_w", o.tau_w, "reject when max EDT(refined) > tau_w max EDT(base) (paper 2)");
+  v("max_new_holes", o.max_new_holes, "reject when the refined mask gains more holes");
+  v("max_new_components", o.max_new_components, "reject when it gains more components");
+  v("min_base_coverage", o.min_base_coverage, "reject when it covers less of the base mask");
+  v("max_area_ratio", o.max_area_ratio, "reject when it is this much larger");
+}
+
 struct QaResult {
   bool accepted = false;
   std::string reason;             ///< "ok" or the first failed check, e.g. "width ratio 3.1 > 2"

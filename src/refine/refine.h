@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "core/field_visitor.h"
 #include "refine/prompt_segmenter.h"
 #include "refine/prompts.h"
 #include "refine/quality.h"
@@ -31,6 +32,17 @@ struct RefineOptions {
   float threshold = 0.5f;               ///< base probability -> base mask
   void check() const;
 };
+
+/// The YAML keys of RefineOptions (core/field_visitor.h); `merge` is set by the caller.
+template <class V>
+void visitFields(RefineOptions& o, V& v) {
+  v("apply_qa", o.apply_qa, "quality assessment with fallback to the base mask");
+  v("multimask", o.multimask, "ask for several candidates (SAM)");
+  v("threshold", o.threshold, "base probability -> base mask");
+  visitFields(o.prompts, v);
+  auto qa = prefixKeys(v, "qa_");
+  visitFields(o.qa, qa);
+}
 
 /// What happened to one crop.
 struct CropRecord {

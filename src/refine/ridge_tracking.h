@@ -27,6 +27,17 @@ struct RidgeTrackOptions {
   void check() const;           ///< throws std::invalid_argument naming the field
 };
 
+/// The YAML keys of RidgeTrackOptions (core/field_visitor.h).
+template <class V>
+void visitFields(RidgeTrackOptions& o, V& v) {
+  v("step_px", o.step_px, "[px] tracking step");
+  v("max_turn_deg", o.max_turn_deg, "[deg] largest turn per step");
+  v("side_px", o.side_px, "[px] background samples this far on each side");
+  v("min_contrast", o.min_contrast, "(background - centre) / background over the last steps");
+  v("max_misses", o.max_misses, "weak steps bridged before a track stops");
+  v("max_length_px", o.max_length_px, "[px] longest extension from one end");
+}
+
 struct RidgeTrackResult {
   cv::Mat added;           ///< CV_8U 0/255: the track pixels not already in the mask
   int ends = 0;            ///< component ends tried

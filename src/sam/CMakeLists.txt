@@ -2,13 +2,9 @@
 # src/seg (added first) imports the torch targets globally; this sets TORCH_LIBRARIES here too.
 find_package(Torch REQUIRED)
 crackscan_add_library(crackscan_sam
-  SOURCES checkpoint.cc model.cc predictor.cc npy.cc sam_segmenter.cc
+  SOURCES checkpoint.cc model.cc layers.cc vit_encoder.cc tiny_vit_encoder.cc prompt_encoder.cc mask_decoder.cc
+          weights.cc predictor.cc npy.cc sam_segmenter.cc
   DEPS crackscan_core crackscan_refine ${TORCH_LIBRARIES} opencv_core opencv_imgproc)
 crackscan_add_test(sam_test
   SOURCES sam_test.cc
   DEPS crackscan_sam opencv_imgcodecs)
-if(CRACKSCAN_BUILD_BENCHMARKS)
-  add_executable(sam_bench sam_bench.cc)
-  target_link_libraries(sam_bench PRIVATE crackscan_sam)
-  crackscan_set_warnings(sam_bench)
-endif()

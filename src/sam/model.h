@@ -7,6 +7,8 @@
 //                     positions, conv neck to 256 channels) or TinyViT (vit_t)
 //   prompt_encoder.*  random-Fourier positional encoding + learned point/box/mask embeddings
 //   mask_decoder.*    two-way transformer, 4 mask tokens + IoU token, hypernetwork MLPs
+// This header declares the whole public model; the parts are implemented in vit_encoder.cc,
+// tiny_vit_encoder.cc, prompt_encoder.cc, mask_decoder.cc, layers.cc, weights.cc and model.cc.
 #include <torch/torch.h>
 
 #include <memory>

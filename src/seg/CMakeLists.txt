@@ -4,17 +4,15 @@ set(CMAKE_FIND_PACKAGE_TARGETS_GLOBAL ON)
 find_package(Torch REQUIRED)
 set(CMAKE_FIND_PACKAGE_TARGETS_GLOBAL OFF)
 crackscan_add_library(crackscan_seg
-  SOURCES model.cc dataset.cc metrics.cc model_io.cc infer.cc train.cc shape_filter.cc
+  SOURCES model.cc dataset.cc metrics.cc model_io.cc infer.cc train.cc shape_filter.cc prob_cache.cc
   DEPS crackscan_core ${TORCH_LIBRARIES} opencv_core opencv_imgproc opencv_imgcodecs opencv_ximgproc
        nlohmann_json::nlohmann_json)
 crackscan_add_test(seg_test
   SOURCES seg_test.cc
   DEPS crackscan_seg)
-if(CRACKSCAN_BUILD_BENCHMARKS)
-  add_executable(segment_bench segment_bench.cc)
-  target_link_libraries(segment_bench PRIVATE crackscan_seg)
-  crackscan_set_warnings(segment_bench)
-endif()
+# Evaluation of refined masks: above both seg and refine (neither depends on the other).
+crackscan_add_library(crackscan_seg_eval SOURCES refine_eval.cc DEPS crackscan_seg crackscan_refine)
+crackscan_add_test(seg_eval_test SOURCES mask_eval_test.cc DEPS crackscan_seg_eval)
 crackscan_add_test(shape_filter_test
   SOURCES shape_filter_test.cc
   DEPS crackscan_seg)

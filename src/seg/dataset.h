@@ -58,7 +58,7 @@ struct AugmentOptions {
   double crack_centre_prob = 0.5;  ///< prob. of centring the crop on a crack pixel
   /// Zoom-out (scale < 1) by area averaging before the warp, and a crack label wherever the
   /// crack covers >= mask_coverage of an output pixel: thin cracks stay thin, faint and labelled
-  /// instead of aliasing into dots and losing their label (off = the sessions-1..6 behaviour).
+  /// instead of aliasing into dots and losing their label (off = the behaviour of models before commit 079e861).
   bool area_zoom_out = false;
   double mask_coverage = 0.25;
   /// Hard negatives: with this probability per crop, 1-3 straight dark lines (formwork joints,

@@ -455,7 +455,7 @@ TEST(SegModelIo, InputClaheRoundTripAndBadValueNamesField) {
   auto m = loadModel(path);
   EXPECT_FLOAT_EQ(m.norm.clahe_clip, 1.5f);
   EXPECT_EQ(m.norm.clahe_tile_px, 48);
-  // A model without the key (every model before session 8) has CLAHE off.
+  // A model without the key (every model before commit 016288d) has CLAHE off.
   saveModel(a, Normalization{}, 0.5f, path);
   EXPECT_EQ(loadModel(path).norm.clahe_clip, 0.0f);
   nlohmann::json j;
@@ -483,7 +483,7 @@ TEST(SegModelIo, ShippedDefaultModelLoadsAndPredicts) {
   EXPECT_EQ(m.net->config().backbone, "resnet18");
   EXPECT_GT(m.threshold, 0.0f);
   EXPECT_LT(m.threshold, 1.0f);
-  EXPECT_GT(m.norm.clahe_clip, 0.0f);  // session 8: the shipped model equalises its input
+  EXPECT_GT(m.norm.clahe_clip, 0.0f);  // the shipped model equalises its input
   EXPECT_FALSE(m.meta.at("training").at("command").get<std::string>().empty());
   const cv::Mat p = predictProbability(m.net, m.norm, syntheticSample(97, 75, 3).image);
   ASSERT_EQ(p.size(), cv::Size(97, 75));

@@ -1,6 +1,6 @@
 # sim: handheld-rig simulator with ground truth (scene/camera part + motion part).
 set(CRACKSCAN_SIM_SOURCES scene_spec.cc scene.cc render.cc ground_truth.cc simulator.cc scene_writer.cc
-  random_scene.cc)
+  random_scene.cc raycast_view.cc)
 foreach(f trajectory.cc imu_sim.cc lidar_sim.cc paths.cc)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${f})
     list(APPEND CRACKSCAN_SIM_SOURCES ${f})
@@ -14,21 +14,10 @@ target_compile_definitions(crackscan_sim PRIVATE
   CRACKSCAN_INSTALL_CONFIG_DIR="${CMAKE_INSTALL_PREFIX}/share/crackscan/configs")
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/configs/ DESTINATION share/crackscan/configs)
 
-crackscan_add_test(sim_test SOURCES scene_test.cc render_test.cc DEPS crackscan_sim)
+crackscan_add_test(sim_test SOURCES scene_test.cc render_test.cc raycast_view_test.cc DEPS crackscan_sim)
 # random inspection scenes (generator, YAML writer, golden family scenes)
 crackscan_add_test(random_scene_test SOURCES random_scene_test.cc DEPS crackscan_sim)
-if(CRACKSCAN_BUILD_BENCHMARKS)
-  # Renderer rays/s, `demo` seconds, 10 s of walkway-slab at full resolution, bag MB per minute.
-  add_executable(simulate_bench simulate_bench.cc)
-  target_link_libraries(simulate_bench PRIVATE crackscan_sim TBB::tbb)
-  crackscan_set_warnings(simulate_bench)
-endif()
 
-# motion part (trajectory, IMU, LiDAR): tests and benchmark
+# motion part (trajectory, IMU, LiDAR): tests
 crackscan_add_test(motion_test SOURCES motion_test.cc DEPS crackscan_sim TBB::tbb)
 crackscan_add_test(paths_test SOURCES paths_test.cc DEPS crackscan_sim)
-if(CRACKSCAN_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/lidar_bench.cc)
-  add_executable(lidar_bench lidar_bench.cc)
-  target_link_libraries(lidar_bench PRIVATE crackscan_sim TBB::tbb)
-  crackscan_set_warnings(lidar_bench)
-endif()

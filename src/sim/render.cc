@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "core/srgb.h"
 #include "sim/noise.h"
 
 namespace crackscan::sim {
@@ -24,7 +25,7 @@ struct SrgbTable {
   SrgbTable() {
     for (int i = 0; i <= 4096; ++i) {
       const double x = i / 4096.0;
-      v[i] = static_cast<float>(x <= 0.0031308 ? 12.92 * x : 1.055 * std::pow(x, 1 / 2.4) - 0.055);
+      v[i] = static_cast<float>(linearToSrgb(x));
     }
   }
   double operator()(double x) const {

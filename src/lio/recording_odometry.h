@@ -1,0 +1,40 @@
+#pragma once
+// The odometry step over a recording file, as `crackscan odometry` and the pipeline's odometry
+// stage run it: read the LiDAR scans and IMU samples (no images), then the filter over the whole
+// recording (runOdometry) or, with a handed-in trajectory, the map built with it
+// (mapWithTrajectory).
+//
+// Batch, not streamed: the filter's IMU initialisation looks for the longest still interval in
+// the IMU it has been given (up to init_max_duration_s), so a streamed run, which initialises as
+// soon as init_duration_s of IMU has arrived, starts from a shorter still interval and gives a
+// (slightly) different trajectory. One implementation keeps the command and the pipeline equal.
+#include <string>
+
+#include "core/pose.h"
+#include "core/progress.h"
+#include "io/recording.h"
+#include "lio/odometry.h"
+#include "lio/options.h"
+
+namespace crackscan::lio {
+
+struct RecordingOdometryOptions {
+  LioOptions lio = closeRangeOptions();  ///< the close-range defaults (docs/odometry.md)
+  /// T_world_imu (IMU clock) from elsewhere: the filter is skipped and every point is placed with
+  /// it (mapWithTrajectory). Empty: run the odometry.
+  Trajectory trajectory;
+  bool imu_acc_in_g = false;  ///< the recording's accelerations are in g (Calibration::imu_acc_in_g)
+};
+
+struct RecordingOdometry {
+  OdometryResult odometry;
+  io::ReadReport read;  ///< what the reader skipped or repaired (its warnings)
+  bool handed_in = false;
+};
+
+/// Throws std::runtime_error naming the recording when it has no scans, or no IMU samples and no
+/// trajectory is handed in; std::invalid_argument for bad options.
+RecordingOdometry runRecordingOdometry(const std::string& recording, const Pose& T_imu_lidar,
+                                       const RecordingOdometryOptions& options, const ProgressCallback& progress = {});
+
+}  // namespace crackscan::lio

@@ -1,0 +1,122 @@
+// `crackscan odometry` (lio::runRecordingOdometry with its defaults) and the pipeline's odometry
+// stage (runPipeline --to odometry with PipelineOptions{}) give the same trajectory and map.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "core/calibration.h"
+#include "io/ply.h"
+#include "io/recording.h"
+#include "io/tum.h"
+#include "lio/outputs.h"
+#include "lio/recording_odometry.h"
+#include "lio/synthetic.h"
+#include "pipeline/pipeline.h"
+
+namespace crackscan::pipeline {
+namespace {
+namespace fs = std::filesystem;
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+struct Recorded {
+  fs::path dir, bag, calib;
+  Calibration calibration;
+};
+
+// 3 s in the synthetic room (1 s at rest), written as a bag with its calibration.
+Recorded record(const std::string& name) {
+  Recorded r;
+  r.dir = fs::temp_directory_path() / ("crackscan_odo_stage_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(r.dir);
+  fs::create_directories(r.dir);
+  lio::synthetic::MotionSpec ms;
+  ms.duration_s = 3.0;
+  lio::synthetic::RigSpec rig;
+  rig.T_imu_lidar = lio::synthetic::referenceTimuLidar();
+  rig.azimuth_steps = 600;
+  rig.range_noise_m = 0.003;
+  const lio::synthetic::Motion motion(ms);
+  std::mt19937_64 rng(5);
+  io::Recording rec;
+  rec.imu = lio::synthetic::simulateImu(motion, rig, rng);
+  rec.scans = lio::synthetic::simulateSweeps(lio::synthetic::roomScene(), motion, rig, rng);
+  r.bag = r.dir / "rec.bag";
+  io::writeBag(r.bag.string(), rec);
+  r.calibration.T_imu_lidar = rig.T_imu_lidar;
+  r.calibration.camera.width = 640;
+  r.calibration.camera.height = 480;
+  r.calibration.camera.fx = r.calibration.camera.fy = 500;
+  r.calibration.camera.cx = 320;
+  r.calibration.camera.cy = 240;
+  r.calib = r.dir / "calib.yaml";
+  saveCalibration(r.calibration, r.calib.string());
+  return r;
+}
+
+TEST(OdometryStage, CommandAndPipelineGiveTheSameTrajectory) {
+  const Recorded r = record("same");
+  // `crackscan odometry`: the calibration from its file, defaults RecordingOdometryOptions{}
+  // (closeRangeOptions()).
+  const Calibration calib = loadCalibration(r.calib.string());
+  const lio::RecordingOdometry cmd =
+      lio::runRecordingOdometry(r.bag.string(), calib.T_imu_lidar, lio::RecordingOdometryOptions{});
+  ASSERT_GE(cmd.odometry.lidar_trajectory.size(), 20u);
+  EXPECT_FALSE(cmd.handed_in);
+  const fs::path cmd_dir = r.dir / "cmd";
+  lio::writeOdometryOutputs(cmd_dir.string(), cmd.odometry, "pcd");
+
+  RunInputs in;
+  in.recording = r.bag.string();
+  in.calibration = r.calib.string();
+  in.out_dir = (r.dir / "run").string();
+  in.to = stageFromString("odometry");
+  runPipeline(in, PipelineOptions{});
+  const fs::path stage = fs::path(in.out_dir) / stageDir(stageFromString("odometry"));
+  for (const char* f : {"trajectory_imu.tum", "trajectory_lidar.tum", "map_dense.pcd"})
+    EXPECT_TRUE(slurp(cmd_dir / f) == slurp(stage / f)) << f << " differs";
+  fs::remove_all(r.dir);
+}
+
+TEST(OdometryStage, HandedInTrajectoryIsMappedByTheLioFunction) {
+  const Recorded r = record("handin");
+  const Calibration calib = loadCalibration(r.calib.string());
+  const lio::RecordingOdometry odo =
+      lio::runRecordingOdometry(r.bag.string(), calib.T_imu_lidar, lio::RecordingOdometryOptions{});
+  const fs::path traj = r.dir / "traj.tum";
+  io::writeTum(traj.string(), odo.odometry.imu_trajectory);
+
+  lio::RecordingOdometryOptions ho;
+  ho.trajectory = io::readTum(traj.string());
+  const lio::RecordingOdometry mapped = lio::runRecordingOdometry(r.bag.string(), calib.T_imu_lidar, ho);
+  EXPECT_TRUE(mapped.handed_in);
+
+  RunInputs in;
+  in.recording = r.bag.string();
+  in.calibration = r.calib.string();
+  in.out_dir = (r.dir / "run").string();
+  in.trajectory = traj.string();
+  in.to = stageFromString("odometry");
+  runPipeline(in, PipelineOptions{});
+  const fs::path stage = fs::path(in.out_dir) / stageDir(stageFromString("odometry"));
+  const io::PointCloud map = io::readCloud((stage / "map_dense.pcd").string());
+  ASSERT_EQ(map.size(), mapped.odometry.dense.size());
+  for (std::size_t i = 0; i < map.size(); ++i) ASSERT_EQ(map.xyz[i], mapped.odometry.dense.p_world[i]) << i;
+  EXPECT_FALSE(map.has("scan"));
+  EXPECT_TRUE(map.has("intensity"));
+  EXPECT_TRUE(map.has("time"));
+  fs::remove_all(r.dir);
+}
+
+}  // namespace
+}  // namespace crackscan::pipeline

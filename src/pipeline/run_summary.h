@@ -1,0 +1,17 @@
+#pragma once
+// What `crackscan run` and `crackscan demo` print after a run: the stage timings and products, the
+// per-crack width table and, with ground truth, the condensed table 6.
+#include <string>
+
+#include "pipeline/pipeline.h"
+
+namespace crackscan::pipeline {
+
+/// The stage table with times and the product paths; with `json` one JSON object instead.
+std::string resultText(const RunResult& result, bool json);
+
+/// The per-crack table of <out>/cracks.json and, when `gt_dir` is given and the report stage
+/// evaluated the run (08-report/eval.json), the widths against the ground truth per reference crack.
+std::string tablesText(const std::string& out_dir, const std::string& gt_dir);
+
+}  // namespace crackscan::pipeline

@@ -1,0 +1,49 @@
+#include "pipeline/stage_context.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <spdlog/spdlog.h>
+
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+#include "io/tum.h"
+
+namespace crackscan::pipeline {
+namespace fs = std::filesystem;
+
+std::string StageContext::path(const std::string& rel) const { return (fs::path(outDir()) / rel).string(); }
+
+std::string StageContext::file(const std::string& ref) const { return path(stageFile(ref)); }
+
+std::string StageContext::own(const std::string& name) const { return path(stage.folder + "/" + name); }
+
+Trajectory StageContext::trajectory() const { return io::readTum(file("odometry/trajectory_imu.tum")); }
+
+void StageContext::warn(const std::string& w) const {
+  spdlog::warn("{}", w);
+  result.warnings.push_back(w);
+}
+
+const std::vector<int>& fastPng() {
+  static const std::vector<int> p = {cv::IMWRITE_PNG_COMPRESSION, 1};
+  return p;
+}
+
+cv::Mat readImageOrThrow(const std::string& p, int flags) {
+  cv::Mat m = cv::imread(p, flags);
+  if (m.empty()) throw std::runtime_error(p + ": cannot read image");
+  return m;
+}
+
+nlohmann::json readJson(const std::string& p) {
+  std::ifstream in(p);
+  if (!in) throw std::runtime_error(p + ": cannot open");
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(p + ": not valid JSON (" + e.what() + ")");
+  }
+}
+
+}  // namespace crackscan::pipeline

@@ -1,0 +1,47 @@
+#pragma once
+// What a stage's run function gets: the run's inputs and options, the calibration, its folder,
+// the manifest of the stages before it, its own record, and warn().
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/calibration.h"
+#include "core/pose.h"
+#include "pipeline/options.h"
+#include "pipeline/pipeline.h"
+#include "pipeline/stages.h"
+
+namespace crackscan::pipeline {
+
+struct StageContext {
+  const StageDef& stage;
+  const RunInputs& inputs;
+  const PipelineOptions& options;
+  const Calibration& calibration;  ///< --calib as loaded
+  const Manifest& manifest;        ///< the stages before this one (this run or resumed)
+  StageRecord& record;             ///< status ("done" preset) and summary; outputs come from the row
+  RunResult& result;               ///< summary (report) and warnings
+  std::function<std::vector<StageTiming>()> timings;  ///< the stages so far (the report shows them)
+
+  const std::string& outDir() const { return inputs.out_dir; }
+  /// <out>/<rel>.
+  std::string path(const std::string& rel) const;
+  /// Path of a file of this or an earlier stage, "<stage>/<file>" (stage_table.h).
+  std::string file(const std::string& ref) const;
+  /// <out>/<this stage's folder>/<name> (the folder exists and was emptied).
+  std::string own(const std::string& name) const;
+  /// The odometry stage's T_world_imu.
+  Trajectory trajectory() const;
+  /// Logs and collects a warning (report, timings.json).
+  void warn(const std::string& w) const;
+};
+
+/// Fast PNG (level 1): full-resolution images and maps at the default level took about a second each.
+const std::vector<int>& fastPng();
+cv::Mat readImageOrThrow(const std::string& path, int flags);
+nlohmann::json readJson(const std::string& path);
+
+}  // namespace crackscan::pipeline

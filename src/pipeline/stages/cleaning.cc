@@ -1,0 +1,49 @@
+// Map cleaning (cloud::cleanCloud, as `crackscan clean`): crop, pre-voxel, SOR, MLS -> cloud_clean.ply.
+#include "pipeline/stages/cleaning.h"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "cloud/clean.h"
+#include "io/ply.h"
+#include "pipeline/stage_context.h"
+
+namespace crackscan::pipeline {
+namespace {
+
+void run(StageContext& ctx) {
+  const cloud::CleanOptions& c = ctx.options.cleaning;
+  const io::PointCloud dense = io::readCloud(ctx.file("odometry/map_dense.pcd"));
+  cloud::CameraTrack track;
+  if (c.needsTrajectory()) track = {ctx.trajectory(), ctx.calibration};
+  const cloud::CleanResult cr = cloud::cleanCloud(dense, c, c.needsTrajectory() ? &track : nullptr);
+  spdlog::info("cleaning: {} dense points -> {} after crop {} -> {} after {} mm voxels ({:.1f} s); SOR K={} N={}, "
+               "MLS {} ({} m)",
+               dense.size(), cr.after_view_crop, c.crop, cr.after_pre_voxel, c.pre_voxel_m * 1e3, cr.crop_voxel_s,
+               c.sor_k, c.sor_std_ratio, c.mls ? "on" : "off", c.mls_radius_m);
+  if (cr.cloud.size() == 0)
+    throw std::runtime_error("cleaning left no points (crop " + c.crop + "; check cleaning.crop_* options)");
+  io::writePly(ctx.own("cloud_clean.ply"), cr.cloud);
+  ctx.record.summary = {
+      {"dense_points", dense.size()}, {"after_view_crop", cr.after_view_crop}, {"after_crop", cr.after_crop},
+      {"after_sor", cr.after_sor},     {"after_mls", cr.after_mls},             {"points", cr.cloud.size()},
+      {"voxel_s", cr.crop_voxel_s},    {"clean_s", cr.seconds},                 {"after_pre_voxel", cr.after_pre_voxel},
+      {"detail", fmt::format("{} -> crop {} -> voxel {} -> SOR {} -> MLS {} points", dense.size(),
+                             c.crop == "view" ? cr.after_view_crop : cr.after_crop, cr.after_pre_voxel, cr.after_sor,
+                             cr.cloud.size())}};
+}
+
+}  // namespace
+
+StageDef cleaningStage() {
+  StageDef d;
+  d.name = "cleaning";
+  d.folder = "02-cleaning";
+  d.inputs = {"odometry/trajectory_imu.tum", "odometry/map_dense.pcd"};
+  d.outputs = {"cloud_clean.ply"};
+  d.options_sections = {"cleaning"};
+  d.run = run;
+  return d;
+}
+
+}  // namespace crackscan::pipeline
