@@ -2,13 +2,11 @@
 // simulator's ground truth (src/fusion/semantic_eval.h), colour error against the scene albedo.
 #include <nlohmann/json.hpp>
 
-#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <memory>
 
 #include "app/commands.h"
-#include "fusion/normals.h"
 #include "fusion/semantic_eval.h"
 #include "io/pcd.h"
 #include "io/ply.h"
@@ -26,11 +24,6 @@ struct SemanticArgs {
   double tol_mm = 0.0, ntol_mm = 10.0, class_radius_mm = 20.0, tolerant_mm = -1.0, resolvable_factor = 2.0;
   std::vector<double> edges{0.2, 0.5, 1.0};
 };
-
-nlohmann::json metricsJson(const fusion::BinaryMetrics& m) {
-  return {{"tp", m.tp}, {"fp", m.fp}, {"fn", m.fn}, {"tn", m.tn},
-          {"precision", m.precision}, {"recall", m.recall}, {"iou", m.iou}};
-}
 
 }  // namespace
 
@@ -75,62 +68,27 @@ void addEvalSemanticCommand(CLI::App& app) {
       for (auto& p : cloud.xyz) p = (T_gt_est * p.cast<double>()).cast<float>();
     }
     const auto cracks = fusion::readGtCracks((fs::path(a->gt_dir) / "cracks.json").string());
-    std::vector<std::uint8_t> pred;
-    std::vector<std::uint16_t> vc;
-    fusion::labelsFromCloud(cloud, &pred, &vc);
-    const double spacing = fusion::medianPointSpacing(cloud.xyz);
-    std::vector<float> local_spacing;  // at points near a crack, computed once
-    auto run = [&](double tolerance_m) {
-      fusion::SemanticEvalOptions o;
-      o.tolerance_m = tolerance_m;
-      o.normal_tolerance_m = a->ntol_mm * 1e-3;
-      o.class_radius_m = a->class_radius_mm * 1e-3;
-      o.width_edges_mm = a->edges;
-      o.resolvable_factor = a->resolvable_factor;
-      o.observed_only = a->sem_observed_only;
-      const auto gt = fusion::crackGroundTruth(cloud.xyz, cracks, o);
-      if (local_spacing.empty()) {
-        std::vector<std::uint8_t> near(cloud.size());
-        for (std::size_t i = 0; i < cloud.size(); ++i) near[i] = std::isfinite(gt.nearest_width_mm[i]) ? 1 : 0;
-        local_spacing = fusion::localPointSpacing(cloud.xyz, near);
-      }
-      return fusion::evaluateSemantic(pred, vc, gt, o, local_spacing);
-    };
-    auto toJson = [a](const fusion::SemanticMetrics& m, double tolerance_m) {
-      nlohmann::json j{{"tolerance_mm", tolerance_m * 1e3}, {"points", m.points}, {"observed", m.observed},
-                       {"observed_fraction", m.observed_fraction}, {"gt_crack_points", m.gt_crack_points},
-                       {"predicted_crack_points", m.predicted_crack_points}, {"all", metricsJson(m.all)},
-                       {"observed_only", metricsJson(m.observed_only)}};
-      nlohmann::json w = nlohmann::json::array();
-      for (const auto& c : m.by_width)
-        w.push_back({{"class", c.name}, {"gt_points", c.gt_points}, {"median_spacing_mm", c.median_spacing_mm},
-                     {"resolvable_gt_points", c.resolvable_gt_points}, {"metrics", metricsJson(c.m)}});
-      j["by_width"] = std::move(w);
-      j["resolvable"] = {{"rule", "local crack width >= factor x local point spacing"},
-                         {"factor", a->resolvable_factor},
-                         {"gt_points", m.resolvable_gt_points},
-                         {"metrics", metricsJson(m.resolvable)}};
-      j["median_spacing_near_cracks_mm"] = m.median_spacing_near_cracks_mm;
-      return j;
-    };
-    const fusion::SemanticMetrics strict = run(a->tol_mm * 1e-3);
-    const double tol2 = a->tolerant_mm >= 0 ? a->tolerant_mm * 1e-3 : spacing;
-    const fusion::SemanticMetrics tolerant = run(tol2);
+    fusion::SemanticEvalOptions o;
+    o.normal_tolerance_m = a->ntol_mm * 1e-3;
+    o.class_radius_m = a->class_radius_mm * 1e-3;
+    o.width_edges_mm = a->edges;
+    o.resolvable_factor = a->resolvable_factor;
+    o.observed_only = a->sem_observed_only;
+    const fusion::SemanticEvalPair ev = fusion::evaluateSemanticAtTwoTolerances(
+        cloud, cracks, o, a->tol_mm * 1e-3, a->tolerant_mm >= 0 ? a->tolerant_mm * 1e-3 : -1.0);
+    const double spacing = ev.median_spacing_m;
+    const auto &strict = ev.strict, &tolerant = ev.tolerant;
+    const double tol2 = ev.tolerant_tolerance_m;
     nlohmann::json j{{"cloud", a->sem_cloud}, {"gt_dir", a->gt_dir}, {"cracks", cracks.size()},
                      {"median_point_spacing_mm", spacing * 1e3}, {"observed_only", a->sem_observed_only},
-                     {"strict", toJson(strict, a->tol_mm * 1e-3)},
-                     {"tolerant", toJson(tolerant, tol2)}};
+                     {"strict", fusion::toJson(strict, a->tol_mm * 1e-3, a->resolvable_factor)},
+                     {"tolerant", fusion::toJson(tolerant, tol2, a->resolvable_factor)}};
     if (!a->scene_arg.empty()) {
-      std::vector<std::array<std::uint8_t, 3>> rgb(cloud.size(), {0, 0, 0});
-      if (cloud.has("red")) {
-        const auto &r = cloud.field("red"), &g = cloud.field("green"), &b = cloud.field("blue");
-        for (std::size_t i = 0; i < cloud.size(); ++i)
-          rgb[i] = {static_cast<std::uint8_t>(r[i]), static_cast<std::uint8_t>(g[i]), static_cast<std::uint8_t>(b[i])};
-      }
-      const auto e = fusion::colourError(rgb, sim::albedoAtPoints(sim::Scene(std::make_shared<sim::SceneSpec>(sim::sceneSpecFromArg(a->scene_arg))), cloud), vc);
-      j["colour"] = {{"points", e.points}, {"mae_255", e.mae}, {"mae_after_gain_255", e.mae_after_gain},
-                     {"gain_rgb", {e.gain[0], e.gain[1], e.gain[2]}},
-                     {"note", "reference = scene albedo in sRGB; rendered images add shading, hence the gain"}};
+      std::vector<std::uint8_t> pred;
+      std::vector<std::uint16_t> vc;
+      fusion::labelsFromCloud(cloud, &pred, &vc);
+      const sim::Scene scene(std::make_shared<sim::SceneSpec>(sim::sceneSpecFromArg(a->scene_arg)));
+      j["colour"] = fusion::toJson(fusion::colourError(fusion::rgbFromCloud(cloud), sim::albedoAtPoints(scene, cloud), vc));
     }
     if (a->sem_json) {
       std::cout << j.dump(2) << "\n";

@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "app/commands.h"
+#include "app/trajectory_args.h"
 #include "core/atomic_file.h"
 #include "core/calibration.h"
 #include "core/progress.h"
@@ -38,10 +39,8 @@ void addFuseCommand(CLI::App& app) {
   fuse->add_option("--cloud", a->cloud_path, "cleaned cloud (.ply or .pcd)")->required()->check(CLI::ExistingFile);
   fuse->add_option("--trajectory", a->traj_path, "TUM trajectory (odometry T_world_imu, or camera poses)")
       ->required()->check(CLI::ExistingFile);
-  fuse->add_option("--trajectory-frame", a->traj_frame, "imu: T_world_imu in the IMU clock; camera: T_world_camera at image stamps")
-      ->check(CLI::IsMember({"imu", "camera"}))->capture_default_str();
-  fuse->add_option("--tum-order", a->tum_order, "quaternion order of the trajectory file")
-      ->check(CLI::IsMember({"xyzw", "wxyz"}))->capture_default_str();
+  addTrajectoryFrameOptions(fuse, &a->traj_frame, &a->tum_order,
+                            "imu: T_world_imu in the IMU clock; camera: T_world_camera at image stamps");
   fuse->add_option("--calib", a->calib_path, "calibration YAML")->required()->check(CLI::ExistingFile);
   fuse->add_option("--images", a->images, "recording (.bag or extractor folder) or folder of <stamp>.jpg|png")
       ->required()->check(CLI::ExistingPath);
@@ -66,9 +65,7 @@ void addFuseCommand(CLI::App& app) {
   fuse->add_flag("--no-back-face", a->no_back_face, "keep views that see a surface from behind");
   fuse->add_option("--back-face-tolerance", fo.back_face_tolerance, "cosine: a view is back-facing when n.ray exceeds this")
       ->capture_default_str();
-  fuse->add_option("--kf-translation", ko.min_translation_m, "[m] keyframe translation")->capture_default_str();
-  fuse->add_option("--kf-rotation", ko.min_rotation_deg, "[deg] keyframe rotation")->capture_default_str();
-  fuse->add_option("--kf-overlap", ko.min_overlap, "keyframe when the frustum overlap drops below this")->capture_default_str();
+  addKeyframeOptions(fuse, &ko);
   fuse->add_flag("--json", a->json_out, "print the summary as JSON on stdout");
   fuse->callback([a] {
     fusion::DriverOptions o;

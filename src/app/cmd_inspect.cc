@@ -1,10 +1,8 @@
-// `crackscan inspect`: summary of a recording or a point cloud (src/io). Also the shared topic options.
+// `crackscan inspect`: summary of a recording or a point cloud (src/io).
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include <cmath>
 #include <iostream>
-#include <limits>
 #include <memory>
 
 #include "app/commands.h"
@@ -14,24 +12,6 @@
 #include "io/ply.h"
 
 namespace crackscan::app {
-
-void addTopicOptions(CLI::App* cmd, TopicArgs* a) {
-  cmd->add_option("--lidar-topic", a->topics.lidar, "sensor_msgs/PointCloud2 topic")->capture_default_str();
-  cmd->add_option("--imu-topic", a->topics.imu, "sensor_msgs/Imu topic")->capture_default_str();
-  cmd->add_option("--image-topic", a->topics.image,
-                  "sensor_msgs/Image or CompressedImage topic (falls back to <topic>/compressed)")
-      ->capture_default_str();
-  cmd->add_flag("--imu-acc-in-g", a->imu_acc_in_g, "the IMU reports acceleration in g (x 9.80665)");
-  cmd->add_flag("--no-images", a->no_images, "do not read images");
-}
-
-io::ReadOptions readOptions(const TopicArgs& a) {
-  io::ReadOptions o;
-  o.topics = a.topics;
-  o.imu_acc_in_g = a.imu_acc_in_g;
-  o.read_images = !a.no_images;
-  return o;
-}
 
 namespace {
 
@@ -91,41 +71,27 @@ void inspectRecordingCmd(const std::string& path, const TopicArgs& args, bool js
 }
 
 void inspectCloudCmd(const std::string& path, bool json) {
-  const io::PointCloud c = io::readCloud(path);
-  Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::infinity());
-  Eigen::Vector3f hi = -lo;
-  std::size_t non_finite = 0;
-  for (const auto& p : c.xyz) {
-    if (!p.allFinite()) {
-      ++non_finite;
-      continue;
-    }
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
-  const bool any = c.size() > non_finite;
+  const io::CloudSummary c = io::summarizeCloud(io::readCloud(path));
   nlohmann::json j;
   j["path"] = path;
-  j["points"] = c.size();
-  j["non_finite_points"] = non_finite;
+  j["points"] = c.points;
+  j["non_finite_points"] = c.non_finite_points;
   j["fields"] = nlohmann::json::array({{{"name", "x"}, {"type", "float32"}},
                                        {{"name", "y"}, {"type", "float32"}},
                                        {{"name", "z"}, {"type", "float32"}}});
-  for (const auto& [name, v] : c.fields) {
-    double mn = std::numeric_limits<double>::infinity(), mx = -mn;
-    for (double x : v)
-      if (std::isfinite(x)) mn = std::min(mn, x), mx = std::max(mx, x);
-    nlohmann::json f = {{"name", name}, {"type", io::toString(c.typeOf(name))}};
-    if (mn <= mx) f["min"] = mn, f["max"] = mx;
-    j["fields"].push_back(f);
+  for (const auto& f : c.fields) {
+    nlohmann::json jf = {{"name", f.name}, {"type", io::toString(f.type)}};
+    if (f.has_range) jf["min"] = f.min, jf["max"] = f.max;
+    j["fields"].push_back(jf);
   }
-  if (any) j["bounds"] = {{"min", {lo.x(), lo.y(), lo.z()}}, {"max", {hi.x(), hi.y(), hi.z()}}};
+  const Eigen::Vector3f &lo = c.min, &hi = c.max;
+  if (c.has_bounds) j["bounds"] = {{"min", {lo.x(), lo.y(), lo.z()}}, {"max", {hi.x(), hi.y(), hi.z()}}};
   if (json) {
     std::cout << j.dump(2) << "\n";
     return;
   }
-  std::cout << path << ": " << c.size() << " points (" << non_finite << " non-finite)\n";
-  if (any)
+  std::cout << path << ": " << c.points << " points (" << c.non_finite_points << " non-finite)\n";
+  if (c.has_bounds)
     std::cout << fmt::format("bounds [{:.3f} {:.3f} {:.3f}] .. [{:.3f} {:.3f} {:.3f}] m\n", lo.x(), lo.y(),
                              lo.z(), hi.x(), hi.y(), hi.z());
   for (const auto& f : j["fields"]) {

@@ -60,24 +60,16 @@ void runWidthProfiles(const WidthProfilesArgs& a) {
                        g.gauge_width_px, r.width_px, mm, mm - g.gauge_width_mm);
   }
   if (err_mm.empty()) throw std::runtime_error(a.dir + ": no profile could be measured");
-  auto mean = [](const std::vector<double>& v) {
-    double s = 0;
-    for (double x : v) s += x;
-    return s / static_cast<double>(v.size());
-  };
-  auto share = [&](double t) {
-    return static_cast<double>(std::count_if(err_mm.begin(), err_mm.end(), [&](double e) { return e <= t; })) /
-           static_cast<double>(err_mm.size());
-  };
+  const measure::WidthErrorStats st = measure::widthErrorStats(err_px, err_mm);
   nlohmann::json summary = {
-      {"profiles", err_mm.size()},
+      {"profiles", st.profiles},
       {"skipped", skipped},
       {"no_dip_width_zero", undetected},
-      {"mae_px", mean(err_px)},
-      {"mae_mm", mean(err_mm)},
-      {"within_0.025mm", share(0.025)},
-      {"within_0.05mm", share(0.05)},
-      {"within_0.1mm", share(0.1)},
+      {"mae_px", st.mae_px},
+      {"mae_mm", st.mae_mm},
+      {"within_0.025mm", st.within_0_025mm},
+      {"within_0.05mm", st.within_0_05mm},
+      {"within_0.1mm", st.within_0_1mm},
       {"estimator", {{"name", "dip-area"}, {"crack_reflectance", a.options.crack_reflectance},
                      {"dip_threshold", a.options.dip_threshold}, {"dip_extension", a.options.dip_extension},
                      {"background_fraction", a.options.background_fraction}}},
@@ -90,8 +82,8 @@ void runWidthProfiles(const WidthProfilesArgs& a) {
     std::cout << fmt::format(
         "{} profiles ({} skipped)\n  ours (dip area):       MAE {:.3f} px / {:.4f} mm, within 0.025/0.05/0.1 mm: {:.0f} / {:.0f} / {:.0f} %\n"
         "  rectangle transform:   MAE 0.278 px / 0.087 mm, within 0.025/0.05/0.1 mm: 60 / 84 / 95 % (data README)\n",
-        err_mm.size(), skipped, mean(err_px), mean(err_mm), 100 * share(0.025), 100 * share(0.05),
-        100 * share(0.1));
+        st.profiles, skipped, st.mae_px, st.mae_mm, 100 * st.within_0_025mm, 100 * st.within_0_05mm,
+        100 * st.within_0_1mm);
   }
 }
 

@@ -4,13 +4,12 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
-#include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <memory>
 
 #include "app/commands.h"
+#include "app/trajectory_args.h"
 #include "core/atomic_file.h"
 #include "core/calibration.h"
 #include "core/progress.h"
@@ -72,18 +71,7 @@ void runMeasure(MeasureArgs& a) {
     const measure::EvaluationResult r = measure::evaluateInventory(run.inventory, gt, eo);
     measure::writeEvaluationJson(r, (out / "eval.json").string());
     summary["outputs"].push_back((out / "eval.json").string());
-    summary["eval"] = {{"reference_stations", r.reference_stations}, {"measured", r.measured},
-                       {"share_measured", r.share_measured}, {"reference_in_view", r.reference_in_view},
-                       {"share_measured_in_view", r.share_measured_in_view}, {"mean_abs_error_mm", r.mean_abs_error_mm},
-                       {"mean_rel_error", r.mean_rel_error}, {"max_error_mm", r.max_error_mm},
-                       {"mean_abs_error_mask_mm", r.mean_abs_error_mask_mm},
-                       {"mean_abs_error_profile_mm", r.mean_abs_error_profile_mm},
-                       {"mean_rel_error_mask", r.mean_rel_error_mask},
-                       {"mean_rel_error_profile", r.mean_rel_error_profile},
-                       {"mean_position_error_mm", r.mean_position_error_mm},
-                       {"median_position_error_mm", r.median_position_error_mm},
-                       {"stations_off_crack", r.stations_off_crack}, {"cracks_found", r.cracks_found},
-                       {"cracks_reference", r.cracks_reference}};
+    summary["eval"] = measure::evaluationHeadlineJson(r);
     if (!a.json) {
       std::cout << fmt::format("{:>5} {:>6} {:>11} {:>10} {:>8} {:>7}  {}\n", "id", "crack", "calculated", "reference",
                                "AE", "RE %", "status");
@@ -119,10 +107,7 @@ void addMeasureCommand(CLI::App& app) {
       ->required()->check(CLI::ExistingFile);
   cmd->add_option("--trajectory", a.trajectory, "TUM trajectory (odometry T_world_imu, or camera poses)")
       ->required()->check(CLI::ExistingFile);
-  cmd->add_option("--trajectory-frame", a.traj_frame, "imu: T_world_imu in the IMU clock; camera: T_world_camera")
-      ->check(CLI::IsMember({"imu", "camera"}))->capture_default_str();
-  cmd->add_option("--tum-order", a.tum_order, "quaternion order of the trajectory file")
-      ->check(CLI::IsMember({"xyzw", "wxyz"}))->capture_default_str();
+  addTrajectoryFrameOptions(cmd, &a.traj_frame, &a.tum_order, "imu: T_world_imu in the IMU clock; camera: T_world_camera");
   cmd->add_option("--calib", a.calib, "calibration YAML")->required()->check(CLI::ExistingFile);
   cmd->add_option("--images", a.images, "recording (.bag or folder) or folder of <stamp>.png|jpg")
       ->required()->check(CLI::ExistingPath);
@@ -150,10 +135,7 @@ void addMeasureCommand(CLI::App& app) {
   cmd->add_flag("--normals-outward", st.normals_outward,
                 "the cloud's normals point out of the surface (crackscan fuse output): back faces stay out of the depth buffer");
   cmd->add_flag("--no-keyframes", a.no_keyframes, "measure in every image (default: fusion's keyframes)");
-  cmd->add_option("--kf-translation", a.o.keyframes.min_translation_m, "[m] keyframe translation")->capture_default_str();
-  cmd->add_option("--kf-rotation", a.o.keyframes.min_rotation_deg, "[deg] keyframe rotation")->capture_default_str();
-  cmd->add_option("--kf-overlap", a.o.keyframes.min_overlap, "keyframe when the frustum overlap drops below this")
-      ->capture_default_str();
+  addKeyframeOptions(cmd, &a.o.keyframes);
   cmd->add_option("--link-mm", a.o.inventory.link_distance_mm, "[mm] pieces closer than this are one crack")
       ->capture_default_str();
   cmd->add_option("--gap-mm", a.o.inventory.gap_distance_mm, "[mm] piece ends closer than this are joined")

@@ -44,6 +44,18 @@ void printRun(const pipeline::RunResult& r, const std::string& out, const std::s
   if (!json && !r.cracks_json.empty()) std::cout << "\n" << pipeline::tablesText(out, gt);
 }
 
+/// What `run` and `demo` both hand to the pipeline (--recording, --calib, --out, --gt, --config).
+pipeline::RunInputs runInputs(const std::string& recording, const std::string& calib, const std::string& out,
+                              const std::string& gt, const std::string& config) {
+  pipeline::RunInputs in;
+  in.recording = recording;
+  in.calibration = calib;
+  in.out_dir = out;
+  in.gt_dir = gt;
+  in.config_file = config;
+  return in;
+}
+
 void runCommand(const RunArgs& a) {
   pipeline::PipelineOptions o = a.config.empty() ? pipeline::PipelineOptions{} : pipeline::loadPipelineOptions(a.config);
   if (a.downscale > 0) o.segmentation.downscale = a.downscale;
@@ -56,13 +68,8 @@ void runCommand(const RunArgs& a) {
   }
   if (a.out.empty()) throw CLI::ValidationError("run", "--out is required");
   if (a.calib.empty()) throw CLI::ValidationError("run", "--calib is required");
-  pipeline::RunInputs in;
-  in.recording = a.recording;
-  in.calibration = a.calib;
-  in.out_dir = a.out;
-  in.gt_dir = a.gt;
+  pipeline::RunInputs in = runInputs(a.recording, a.calib, a.out, a.gt, a.config);
   in.trajectory = a.trajectory;
-  in.config_file = a.config;
   if (!a.from.empty()) in.from = pipeline::stageFromString(a.from);
   if (!a.to.empty()) in.to = pipeline::stageFromString(a.to);
   if (a.recording.empty() && pipeline::needsRecording(in))
@@ -91,12 +98,8 @@ void demoCommand(const DemoArgs& a) {
   o.measurement.stations.max_footprint_mm_per_px = 1.0;
   if (!a.config.empty()) o = pipeline::loadPipelineOptions(a.config, o);
   o.check();
-  pipeline::RunInputs in;
-  in.recording = (fs::path(sim_dir) / "recording.bag").string();
-  in.calibration = (fs::path(sim_dir) / "calibration.yaml").string();
-  in.out_dir = run_dir;
-  in.gt_dir = sim_dir;
-  in.config_file = a.config;
+  const pipeline::RunInputs in = runInputs((fs::path(sim_dir) / "recording.bag").string(),
+                                            (fs::path(sim_dir) / "calibration.yaml").string(), run_dir, sim_dir, a.config);
   spdlog::info("[demo] crackscan run --recording {} --calib {} --gt {} --out {}", in.recording, in.calibration,
                in.gt_dir, in.out_dir);
   const auto r = pipeline::runPipeline(in, o);

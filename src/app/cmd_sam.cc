@@ -7,9 +7,9 @@
 #include <chrono>
 #include <filesystem>
 #include <memory>
-#include <sstream>
 
 #include "app/commands.h"
+#include "app/sam_args.h"
 #include "core/atomic_file.h"
 #include "sam/checkpoint.h"
 #include "sam/model.h"
@@ -31,25 +31,6 @@ struct SamPredictArgs {
   int threads = 0;
 };
 
-
-// "x,y,label;x,y,label" (label 1 = foreground, 0 = background).
-std::vector<sam::SamPoint> parsePoints(const std::string& s) {
-  std::vector<sam::SamPoint> pts;
-  std::stringstream ss(s);
-  std::string tok;
-  while (std::getline(ss, tok, ';')) {
-    if (tok.find_first_not_of(" \t") == std::string::npos) continue;
-    double x, y;
-    int label;
-    char c1, c2, extra;
-    std::istringstream ts(tok);
-    if (!(ts >> x >> c1 >> y >> c2 >> label) || c1 != ',' || c2 != ',' || (ts >> extra) || (label != 0 && label != 1))
-      throw std::runtime_error("sam predict: bad --points entry '" + tok + "' (expected x,y,label with label 0 or 1)");
-    pts.push_back({cv::Point2f(static_cast<float>(x), static_cast<float>(y)), label});
-  }
-  return pts;
-}
-
 void writePng(const std::string& path, const cv::Mat& m) {
   std::vector<uchar> buf;
   if (!cv::imencode(".png", m, buf)) throw std::runtime_error("sam predict: cannot encode '" + path + "'");
@@ -62,16 +43,9 @@ double secondsSince(std::chrono::steady_clock::time_point t0) {
 
 void runPredict(const SamPredictArgs& a) {
   if (a.threads > 0) torch::set_num_threads(a.threads);
-  const auto pts = parsePoints(a.points);
+  const auto pts = parsePointPrompts(a.points);
   cv::Rect2f box;
-  bool has_box = false;
-  if (!a.box.empty()) {
-    float x0, y0, x1, y1;
-    if (std::sscanf(a.box.c_str(), "%f,%f,%f,%f", &x0, &y0, &x1, &y1) != 4 || x1 <= x0 || y1 <= y0)
-      throw std::runtime_error("sam predict: bad --box '" + a.box + "' (expected x0,y0,x1,y1 with x1>x0, y1>y0)");
-    box = cv::Rect2f(cv::Point2f(x0, y0), cv::Point2f(x1, y1));
-    has_box = true;
-  }
+  const bool has_box = parseBoxPrompt(a.box, &box);
   if (pts.empty() && !has_box) throw std::runtime_error("sam predict: --points (or --box) gives no prompt");
   const cv::Mat img = cv::imread(a.image, cv::IMREAD_COLOR);
   if (img.empty()) throw std::runtime_error("sam predict: cannot read image '" + a.image + "'");

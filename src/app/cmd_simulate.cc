@@ -19,29 +19,6 @@
 namespace crackscan::app {
 namespace {
 
-nlohmann::json toJson(const sim::SimulationSummary& s) {
-  return {{"scene", s.scene},
-          {"recording", s.recording_path},
-          {"files", s.files},
-          {"images", s.images},
-          {"image_size", {s.image_width, s.image_height}},
-          {"scans", s.scans},
-          {"imu_samples", s.imu_samples},
-          {"lidar_points", s.lidar_points},
-          {"cracks", s.cracks},
-          {"stations", s.stations},
-          {"mask_pixels", s.mask_pixels},
-          {"duration_s", s.duration_s},
-          {"camera_rays", s.camera_rays},
-          {"rays_per_second", s.rays_per_second},
-          {"supersampled_fraction", s.supersampled_fraction},
-          {"render_seconds", s.render_seconds},
-          {"lidar_seconds", s.lidar_seconds},
-          {"total_seconds", s.total_seconds},
-          {"recording_bytes", s.recording_bytes},
-          {"total_bytes", s.total_bytes}};
-}
-
 std::string mib(std::uint64_t b) {
   char buf[32];
   std::snprintf(buf, sizeof(buf), "%.1f MiB", b / (1024.0 * 1024.0));
@@ -49,7 +26,7 @@ std::string mib(std::uint64_t b) {
 }
 
 void printSummary(const sim::SimulationSummary& s, bool json, const std::string& out_dir) {
-  const nlohmann::json j = toJson(s);
+  const nlohmann::json j = sim::toJson(s);
   writeFileAtomically((std::filesystem::path(out_dir) / "summary.json").string(), j.dump(2) + "\n");
   if (json) {
     std::cout << j.dump(2) << "\n";

@@ -189,5 +189,30 @@ TEST(SemanticEval, ResolvableCracksAndLocalSpacingByWidthClass) {
   EXPECT_EQ(half.gt_crack_points, gt_seen);
 }
 
+TEST(SemanticEval, TwoTolerancesFromACloud) {
+  const GtCrack c = straightCrack();
+  io::PointCloud cloud;
+  const float s = 0.00025f;
+  for (int i = 0; i <= 800; ++i)
+    for (int j = -12; j <= 12; ++j) cloud.xyz.emplace_back(s * i, s * j, 0.f);
+  SemanticEvalOptions o;
+  const PointGroundTruth gt = crackGroundTruth(cloud.xyz, {c}, o);
+  cloud.setField("crack_label", std::vector<double>(gt.is_crack.begin(), gt.is_crack.end()), io::ScalarType::kUInt8);
+  const SemanticEvalPair r = evaluateSemanticAtTwoTolerances(cloud, {c}, o, 0.0, -1.0);
+  EXPECT_GT(r.median_spacing_m, 0.0);
+  EXPECT_DOUBLE_EQ(r.tolerant_tolerance_m, r.median_spacing_m);  // < 0: the median spacing
+  EXPECT_DOUBLE_EQ(r.strict.all.iou, 1.0);  // the prediction is the exact footprint
+  EXPECT_GE(r.tolerant.gt_crack_points, r.strict.gt_crack_points);
+  EXPECT_GT(r.strict.median_spacing_near_cracks_mm, 0.0);
+  const SemanticEvalPair r2 = evaluateSemanticAtTwoTolerances(cloud, {c}, o, 0.0, 0.002);
+  EXPECT_DOUBLE_EQ(r2.tolerant_tolerance_m, 0.002);
+  const nlohmann::json j = toJson(r.strict, 0.0, o.resolvable_factor);
+  EXPECT_EQ(j["all"]["iou"].get<double>(), 1.0);
+  EXPECT_EQ(j["gt_crack_points"].get<std::size_t>(), r.strict.gt_crack_points);
+  EXPECT_EQ(j["by_width"].size(), r.strict.by_width.size());
+  EXPECT_EQ(j["resolvable"]["factor"].get<double>(), o.resolvable_factor);
+  EXPECT_EQ(rgbFromCloud(cloud)[0], (std::array<std::uint8_t, 3>{0, 0, 0}));  // no colour fields
+}
+
 }  // namespace
 }  // namespace crackscan::fusion

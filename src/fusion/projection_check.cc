@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
@@ -111,6 +112,76 @@ std::vector<StationObservation> checkProjections(const std::vector<Station>& sta
     }
   }
   return out;
+}
+
+FusedKeyframes readFusedKeyframes(const std::string& images_json, const Trajectory& truth, const Pose& T_gt_est) {
+  nlohmann::json ij;
+  {
+    std::ifstream f(images_json);
+    try {
+      f >> ij;
+    } catch (const std::exception& e) {
+      throw std::runtime_error(images_json + ": not JSON (" + e.what() + ")");
+    }
+  }
+  FusedKeyframes r;
+  for (const auto& e : ij.at("images")) {
+    if (e.value("status", "") != "fused" || !e.contains("T_world_camera")) continue;
+    const std::string stamp = e.at("stamp").get<std::string>();
+    // "<s>.<6 decimals>": whole microseconds (a double round trip can land 1 ns before the pose).
+    const auto dot = stamp.find('.');
+    const TimeNs t = std::stoll(stamp.substr(0, dot)) * kNsPerSecond +
+                     (dot == std::string::npos ? 0 : std::stoll((stamp.substr(dot + 1) + "000000").substr(0, 6)) * 1000);
+    const auto T_true = truth.tryAt(t);
+    if (!T_true) {
+      ++r.without_truth;
+      continue;
+    }
+    const auto& jt = e["T_world_camera"]["t"];
+    const auto& jq = e["T_world_camera"]["q_xyzw"];
+    const Pose T_est = makePose(Quat(jq[3].get<double>(), jq[0].get<double>(), jq[1].get<double>(), jq[2].get<double>()),
+                                Vec3(jt[0].get<double>(), jt[1].get<double>(), jt[2].get<double>()));
+    r.views.push_back({stamp, T_gt_est * T_est, *T_true});
+  }
+  return r;
+}
+
+DistanceSummary summarizeDistances(std::vector<double> v) {
+  DistanceSummary d;
+  d.n = v.size();
+  if (v.empty()) return d;
+  std::sort(v.begin(), v.end());
+  d.median = v[v.size() / 2];
+  d.p95 = v[std::min(v.size() - 1, static_cast<std::size_t>(0.95 * v.size()))];
+  d.max = v.back();
+  return d;
+}
+
+nlohmann::json toJson(const DistanceSummary& d) {
+  nlohmann::json j{{"n", d.n}};
+  if (d.n == 0) return j;
+  j["median"] = d.median;
+  j["p95"] = d.p95;
+  j["max"] = d.max;
+  return j;
+}
+
+ProjectionSummary summarizeProjections(const std::vector<StationObservation>& observations) {
+  ProjectionSummary s;
+  std::vector<double> line, point;
+  std::size_t within1 = 0;
+  std::set<int> seen;
+  for (const auto& o : observations) {
+    line.push_back(o.line_px);
+    point.push_back(o.point_px);
+    within1 += o.line_px <= 1.0;
+    seen.insert(o.station);
+  }
+  s.stations_seen = seen.size();
+  s.line_px = summarizeDistances(std::move(line));
+  s.point_px = summarizeDistances(std::move(point));
+  s.within_1px_fraction = observations.empty() ? 0.0 : static_cast<double>(within1) / observations.size();
+  return s;
 }
 
 }  // namespace crackscan::fusion

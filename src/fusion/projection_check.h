@@ -5,6 +5,8 @@
 // crack's polyline projected with the true camera pose. It checks the whole chain: trajectory,
 // extrinsics, time offset, distortion model and the pose interpolation fusion uses.
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
 #include <functional>
 #include <string>
 #include <vector>
@@ -60,5 +62,30 @@ std::vector<StationObservation> checkProjections(const std::vector<Station>& sta
 
 /// Distance [px] from u to a 2D polyline (segments between consecutive vertices).
 double distanceToPolyline(const Vec2& u, const std::vector<Vec2>& line);
+
+/// The keyframes of `crackscan fuse`'s images.json (entries with "status": "fused" and
+/// "T_world_camera": {"t", "q_xyzw"}; "stamp" "<s>.<6 decimals>"), the estimated pose moved by
+/// T_gt_est into the ground-truth frame, paired with the true pose at the same stamp.
+struct FusedKeyframes {
+  std::vector<CheckView> views;
+  std::size_t without_truth = 0;  ///< fused keyframes outside the true trajectory (left out)
+};
+/// Throws std::runtime_error naming the file when it is not JSON.
+FusedKeyframes readFusedKeyframes(const std::string& images_json, const Trajectory& truth, const Pose& T_gt_est);
+
+struct DistanceSummary {
+  std::size_t n = 0;
+  double median = 0, p95 = 0, max = 0;  ///< [px] (0 when n = 0)
+};
+DistanceSummary summarizeDistances(std::vector<double> v);
+/// {"n", "median", "p95", "max"}; only {"n"} when empty.
+nlohmann::json toJson(const DistanceSummary& d);
+
+struct ProjectionSummary {
+  std::size_t stations_seen = 0;  ///< distinct stations with at least one observation
+  DistanceSummary line_px, point_px;
+  double within_1px_fraction = 0;  ///< observations with line_px <= 1
+};
+ProjectionSummary summarizeProjections(const std::vector<StationObservation>& observations);
 
 }  // namespace crackscan::fusion

@@ -116,5 +116,40 @@ TEST(ProjectionCheck, PolylineDistanceAndStationsCsv) {
   EXPECT_THROW(readStations(path), std::runtime_error);
 }
 
+TEST(ProjectionCheck, SummaryAndFusedKeyframes) {
+  const DistanceSummary none = summarizeDistances({});
+  EXPECT_EQ(none.n, 0u);
+  EXPECT_EQ(toJson(none), nlohmann::json({{"n", 0}}));
+  std::vector<double> v;
+  for (int i = 20; i >= 1; --i) v.push_back(0.1 * i);
+  const DistanceSummary d = summarizeDistances(v);
+  EXPECT_EQ(d.n, 20u);
+  EXPECT_DOUBLE_EQ(d.median, 1.1);  // sorted[10]
+  EXPECT_DOUBLE_EQ(d.p95, 2.0);     // sorted[min(19, 19)]
+  EXPECT_DOUBLE_EQ(d.max, 2.0);
+  std::vector<StationObservation> obs{{1, 0, 0.5, 0.7, 0.5}, {1, 1, 1.5, 1.0, 0.5}, {2, 0, 1.0, 0.2, 0.5}};
+  const ProjectionSummary s = summarizeProjections(obs);
+  EXPECT_EQ(s.stations_seen, 2u);
+  EXPECT_DOUBLE_EQ(s.within_1px_fraction, 2.0 / 3.0);
+  EXPECT_DOUBLE_EQ(s.line_px.max, 1.5);
+  EXPECT_DOUBLE_EQ(s.point_px.median, 0.7);
+
+  const auto p = std::filesystem::temp_directory_path() / "crackscan_images_test.json";
+  std::ofstream(p) << R"({"images": [
+    {"stamp": "1.000000", "status": "fused", "T_world_camera": {"t": [1, 2, 3], "q_xyzw": [0, 0, 0, 1]}},
+    {"stamp": "1.500000", "status": "skipped"},
+    {"stamp": "9.000000", "status": "fused", "T_world_camera": {"t": [0, 0, 0], "q_xyzw": [0, 0, 0, 1]}}]})";
+  const Trajectory truth({{kNsPerSecond / 2, Pose::Identity()}, {2 * kNsPerSecond, Pose::Identity()}});
+  const Pose T_gt_est = makePose(Quat::Identity(), Vec3(0, 0, 1));
+  const FusedKeyframes kf = readFusedKeyframes(p.string(), truth, T_gt_est);
+  ASSERT_EQ(kf.views.size(), 1u);
+  EXPECT_EQ(kf.without_truth, 1u);  // 9 s lies outside the true trajectory
+  EXPECT_EQ(kf.views[0].name, "1.000000");
+  EXPECT_NEAR((kf.views[0].T_world_camera_est.translation() - Vec3(1, 2, 4)).norm(), 0.0, 1e-12);
+  std::ofstream(p) << "not json";
+  EXPECT_THROW(readFusedKeyframes(p.string(), truth, T_gt_est), std::runtime_error);
+  std::filesystem::remove(p);
+}
+
 }  // namespace
 }  // namespace crackscan::fusion

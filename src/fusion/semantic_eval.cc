@@ -333,4 +333,68 @@ ColourError colourError(const std::vector<std::array<std::uint8_t, 3>>& fused,
   return e;
 }
 
+SemanticEvalPair evaluateSemanticAtTwoTolerances(const io::PointCloud& cloud, const std::vector<GtCrack>& cracks,
+                                                 SemanticEvalOptions options, double strict_tolerance_m,
+                                                 double tolerant_tolerance_m) {
+  SemanticEvalPair r;
+  std::vector<std::uint8_t> pred;
+  std::vector<std::uint16_t> vc;
+  labelsFromCloud(cloud, &pred, &vc);
+  r.median_spacing_m = medianPointSpacing(cloud.xyz);
+  r.strict_tolerance_m = strict_tolerance_m;
+  r.tolerant_tolerance_m = tolerant_tolerance_m >= 0 ? tolerant_tolerance_m : r.median_spacing_m;
+  std::vector<float> local_spacing;  // at points near a crack, from the first ground truth
+  auto run = [&](double tolerance_m) {
+    options.tolerance_m = tolerance_m;
+    const PointGroundTruth gt = crackGroundTruth(cloud.xyz, cracks, options);
+    if (local_spacing.empty()) {
+      std::vector<std::uint8_t> near(cloud.size());
+      for (std::size_t i = 0; i < cloud.size(); ++i) near[i] = std::isfinite(gt.nearest_width_mm[i]) ? 1 : 0;
+      local_spacing = localPointSpacing(cloud.xyz, near);
+    }
+    return evaluateSemantic(pred, vc, gt, options, local_spacing);
+  };
+  r.strict = run(r.strict_tolerance_m);
+  r.tolerant = run(r.tolerant_tolerance_m);
+  return r;
+}
+
+nlohmann::json toJson(const BinaryMetrics& m) {
+  return {{"tp", m.tp}, {"fp", m.fp}, {"fn", m.fn}, {"tn", m.tn},
+          {"precision", m.precision}, {"recall", m.recall}, {"iou", m.iou}};
+}
+
+nlohmann::json toJson(const SemanticMetrics& m, double tolerance_m, double resolvable_factor) {
+  nlohmann::json j{{"tolerance_mm", tolerance_m * 1e3}, {"points", m.points}, {"observed", m.observed},
+                   {"observed_fraction", m.observed_fraction}, {"gt_crack_points", m.gt_crack_points},
+                   {"predicted_crack_points", m.predicted_crack_points}, {"all", toJson(m.all)},
+                   {"observed_only", toJson(m.observed_only)}};
+  nlohmann::json w = nlohmann::json::array();
+  for (const auto& c : m.by_width)
+    w.push_back({{"class", c.name}, {"gt_points", c.gt_points}, {"median_spacing_mm", c.median_spacing_mm},
+                 {"resolvable_gt_points", c.resolvable_gt_points}, {"metrics", toJson(c.m)}});
+  j["by_width"] = std::move(w);
+  j["resolvable"] = {{"rule", "local crack width >= factor x local point spacing"},
+                     {"factor", resolvable_factor},
+                     {"gt_points", m.resolvable_gt_points},
+                     {"metrics", toJson(m.resolvable)}};
+  j["median_spacing_near_cracks_mm"] = m.median_spacing_near_cracks_mm;
+  return j;
+}
+
+nlohmann::json toJson(const ColourError& e) {
+  return {{"points", e.points}, {"mae_255", e.mae}, {"mae_after_gain_255", e.mae_after_gain},
+          {"gain_rgb", {e.gain[0], e.gain[1], e.gain[2]}},
+          {"note", "reference = scene albedo in sRGB; rendered images add shading, hence the gain"}};
+}
+
+std::vector<std::array<std::uint8_t, 3>> rgbFromCloud(const io::PointCloud& cloud) {
+  std::vector<std::array<std::uint8_t, 3>> rgb(cloud.size(), {0, 0, 0});
+  if (!cloud.has("red")) return rgb;
+  const auto &r = cloud.field("red"), &g = cloud.field("green"), &b = cloud.field("blue");
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    rgb[i] = {static_cast<std::uint8_t>(r[i]), static_cast<std::uint8_t>(g[i]), static_cast<std::uint8_t>(b[i])};
+  return rgb;
+}
+
 }  // namespace crackscan::fusion

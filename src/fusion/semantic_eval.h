@@ -3,6 +3,8 @@
 // ground truth from the true crack footprints, precision / recall / IoU overall and by width class,
 // observed fraction, and colour error against a reference colour where one is given.
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
 #include <array>
 #include <cstdint>
 #include <optional>
@@ -112,5 +114,28 @@ void labelsFromCloud(const io::PointCloud& cloud, std::vector<std::uint8_t>* pre
 /// Colour error of observed points against reference colours (0-255 RGB); reference NaN = none.
 ColourError colourError(const std::vector<std::array<std::uint8_t, 3>>& fused,
                         const std::vector<Eigen::Vector3f>& reference, const std::vector<std::uint16_t>& view_count);
+
+/// A cloud evaluated at two tolerances (strict, then tolerant), the per-point local spacing
+/// computed once from the strict ground truth (it does not depend on the tolerance).
+struct SemanticEvalPair {
+  double median_spacing_m = 0;  ///< median point spacing of the whole cloud (medianPointSpacing)
+  double strict_tolerance_m = 0, tolerant_tolerance_m = 0;
+  SemanticMetrics strict, tolerant;
+};
+
+/// options.tolerance_m is replaced by each tolerance; tolerant_tolerance_m < 0 = the median point
+/// spacing. Labels and view counts from labelsFromCloud.
+SemanticEvalPair evaluateSemanticAtTwoTolerances(const io::PointCloud& cloud, const std::vector<GtCrack>& cracks,
+                                                 SemanticEvalOptions options, double strict_tolerance_m,
+                                                 double tolerant_tolerance_m);
+
+/// {"tp", "fp", "fn", "tn", "precision", "recall", "iou"}.
+nlohmann::json toJson(const BinaryMetrics& m);
+/// Metrics at one tolerance as `crackscan eval semantic --json` writes them ("strict"/"tolerant").
+nlohmann::json toJson(const SemanticMetrics& m, double tolerance_m, double resolvable_factor);
+/// {"points", "mae_255", "mae_after_gain_255", "gain_rgb", "note"} (reference = scene albedo).
+nlohmann::json toJson(const ColourError& e);
+/// Fused colours (red, green, blue fields; black without them) as 0-255 RGB.
+std::vector<std::array<std::uint8_t, 3>> rgbFromCloud(const io::PointCloud& cloud);
 
 }  // namespace crackscan::fusion

@@ -74,6 +74,15 @@ TimeNs fromRos(const ros::Time& t) { return fromSecNsec(t.sec, t.nsec); }
 // rosbag refuses message times below ros::TIME_MIN (1 ns); simulated data may start at 0.
 ros::Time bagTime(TimeNs t) { return toRos(std::max<TimeNs>(t, 1)); }
 
+/// The header of a stream's next message: sequence number `seq` (then counted on), stamp t.
+std_msgs::Header nextHeader(std::uint32_t& seq, TimeNs t, const std::string& frame_id) {
+  std_msgs::Header h;
+  h.seq = seq++;
+  h.stamp = toRos(t);
+  h.frame_id = frame_id;
+  return h;
+}
+
 std::uint8_t rosDatatype(ScalarType t) {
   using sensor_msgs::PointField;
   switch (t) {
@@ -138,9 +147,7 @@ class BagWriter final : public RecordingWriter {
   void write(const LidarScan& scan) override {
     detail::checkRosStamp(scan.stamp, path_ + ": " + options_.topics.lidar);
     sensor_msgs::PointCloud2 m;
-    m.header.seq = seq_lidar_++;
-    m.header.stamp = toRos(scan.stamp);
-    m.header.frame_id = options_.lidar_frame;
+    m.header = nextHeader(seq_lidar_, scan.stamp, options_.lidar_frame);
     const auto layout = detail::layoutFor(options_.lidar_layout);
     for (const auto& f : layout.fields) {
       if (!scan.has_point_times && (f.name == "timestamp" || f.name == "time" || f.name == "t")) continue;
@@ -166,9 +173,7 @@ class BagWriter final : public RecordingWriter {
   void write(const ImuSample& s) override {
     detail::checkRosStamp(s.t, path_ + ": " + options_.topics.imu);
     sensor_msgs::Imu m;
-    m.header.seq = seq_imu_++;
-    m.header.stamp = toRos(s.t);
-    m.header.frame_id = options_.imu_frame;
+    m.header = nextHeader(seq_imu_, s.t, options_.imu_frame);
     m.orientation.x = s.orientation.x();
     m.orientation.y = s.orientation.y();
     m.orientation.z = s.orientation.z();
@@ -188,17 +193,13 @@ class BagWriter final : public RecordingWriter {
       throw std::invalid_argument(path_ + ": empty image at stamp " + formatStampSeconds9(f.stamp));
     if (options_.compress_images) {
       sensor_msgs::CompressedImage m;
-      m.header.seq = seq_image_++;
-      m.header.stamp = toRos(f.stamp);
-      m.header.frame_id = options_.camera_frame;
+      m.header = nextHeader(seq_image_, f.stamp, options_.camera_frame);
       m.format = ext_ == ".png" ? "png" : "jpeg";
       m.data = detail::compressImage(f.image, ext_, options_.jpeg_quality, f.stamp);
       put(image_topic_, f.stamp, m);
     } else {
       sensor_msgs::Image m;
-      m.header.seq = seq_image_++;
-      m.header.stamp = toRos(f.stamp);
-      m.header.frame_id = options_.camera_frame;
+      m.header = nextHeader(seq_image_, f.stamp, options_.camera_frame);
       m.encoding = detail::encodingFor(f.image, options_.image_encoding, f.stamp);
       m.height = static_cast<std::uint32_t>(f.image.rows);
       m.width = static_cast<std::uint32_t>(f.image.cols);

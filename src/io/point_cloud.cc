@@ -1,5 +1,8 @@
 #include "io/point_cloud.h"
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace crackscan::io {
@@ -52,6 +55,35 @@ std::string toString(ScalarType t) {
     case ScalarType::kFloat64: return "float64";
   }
   return "?";
+}
+
+CloudSummary summarizeCloud(const PointCloud& cloud) {
+  CloudSummary s;
+  s.points = cloud.size();
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::infinity());
+  Eigen::Vector3f hi = -lo;
+  for (const auto& p : cloud.xyz) {
+    if (!p.allFinite()) {
+      ++s.non_finite_points;
+      continue;
+    }
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  s.has_bounds = s.points > s.non_finite_points;
+  if (s.has_bounds) s.min = lo, s.max = hi;
+  for (const auto& [name, v] : cloud.fields) {
+    FieldRange f;
+    f.name = name;
+    f.type = cloud.typeOf(name);
+    double mn = std::numeric_limits<double>::infinity(), mx = -mn;
+    for (double x : v)
+      if (std::isfinite(x)) mn = std::min(mn, x), mx = std::max(mx, x);
+    f.has_range = mn <= mx;
+    if (f.has_range) f.min = mn, f.max = mx;
+    s.fields.push_back(f);
+  }
+  return s;
 }
 
 }  // namespace crackscan::io

@@ -32,4 +32,20 @@ std::size_t scalarSize(ScalarType t);
 /// "int8" ... "float64".
 std::string toString(ScalarType t);
 
+/// Range of one field over its finite values (`crackscan inspect --cloud`).
+struct FieldRange {
+  std::string name;
+  ScalarType type = ScalarType::kFloat32;
+  bool has_range = false;  ///< false when no value is finite
+  double min = 0, max = 0;
+};
+
+struct CloudSummary {
+  std::size_t points = 0, non_finite_points = 0;
+  bool has_bounds = false;  ///< some position is finite
+  Eigen::Vector3f min = Eigen::Vector3f::Zero(), max = Eigen::Vector3f::Zero();  ///< [m] over finite positions
+  std::vector<FieldRange> fields;  ///< the named fields (not x y z), in name order
+};
+CloudSummary summarizeCloud(const PointCloud& cloud);
+
 }  // namespace crackscan::io

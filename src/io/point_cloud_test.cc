@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 
 #include "io/detail.h"
 #include "io/pcd.h"
@@ -267,6 +268,31 @@ TEST(Detail, StampText) {
   EXPECT_EQ(t, 1500 * kNsPerSecond);
   EXPECT_FALSE(detail::parseStampSeconds("abc", &t));
   EXPECT_FALSE(detail::parseStampSeconds("", &t));
+}
+
+TEST(PointCloud, Summary) {
+  PointCloud c;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  c.xyz = {{1, 2, 3}, {-1, 5, 0}, {nan, 0, 0}};
+  c.setField("intensity", {3.0, std::nan(""), -2.0}, ScalarType::kUInt16);
+  c.setField("empty", {std::nan(""), std::nan(""), std::nan("")});
+  const CloudSummary s = summarizeCloud(c);
+  EXPECT_EQ(s.points, 3u);
+  EXPECT_EQ(s.non_finite_points, 1u);
+  ASSERT_TRUE(s.has_bounds);
+  EXPECT_EQ(s.min, Eigen::Vector3f(-1, 2, 0));
+  EXPECT_EQ(s.max, Eigen::Vector3f(1, 5, 3));
+  ASSERT_EQ(s.fields.size(), 2u);  // name order
+  EXPECT_EQ(s.fields[0].name, "empty");
+  EXPECT_FALSE(s.fields[0].has_range);
+  EXPECT_EQ(s.fields[1].name, "intensity");
+  EXPECT_EQ(s.fields[1].type, ScalarType::kUInt16);
+  EXPECT_TRUE(s.fields[1].has_range);
+  EXPECT_EQ(s.fields[1].min, -2.0);
+  EXPECT_EQ(s.fields[1].max, 3.0);
+  PointCloud only_nan;
+  only_nan.xyz = {{nan, nan, nan}};
+  EXPECT_FALSE(summarizeCloud(only_nan).has_bounds);
 }
 
 }  // namespace

@@ -214,15 +214,21 @@ void LidarInertialOdometry::propagateTo(double t_target, ScanStats& stats, std::
   }
 }
 
-ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t index) {
-  const auto wall0 = std::chrono::steady_clock::now();
-  const double cpu0 = cpuMs();
+ScanOutput startScanOutput(const LidarScan& scan, std::size_t index) {
   ScanOutput out;
   ScanStats& st = out.stats;
   st.index = index;
   st.stamp = scan.stamp;
   st.raw_points = scan.points.size();
   st.has_point_times = scan.has_point_times;
+  return out;
+}
+
+ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t index) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  const double cpu0 = cpuMs();
+  ScanOutput out = startScanOutput(scan, index);
+  ScanStats& st = out.stats;
   ++report_.scans_in;
   auto skip = [&](ScanStatus s, std::size_t& counter) {
     st.status = s;

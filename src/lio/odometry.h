@@ -116,6 +116,10 @@ struct ScanOutput {
   DensePoints dense;
 };
 
+/// A scan's output before processing: stats.index, stamp, raw_points and has_point_times taken
+/// from the scan; everything else at its default.
+ScanOutput startScanOutput(const LidarScan& scan, std::size_t index);
+
 /// A stretch of consecutive scans that were not kGood (RunReport::bad_intervals).
 struct QualityInterval {
   double t_begin_s = 0, t_end_s = 0;  ///< [s] scan end times of the first and last scan (recording clock)

@@ -11,12 +11,8 @@ ScanOutput undistortWithTrajectory(const LidarScan& scan, std::size_t index, con
                                    const Pose& T_imu_lidar, const LioOptions& o, std::size_t* outside,
                                    TimeNs pose_reuse_ns) {
   const auto wall0 = std::chrono::steady_clock::now();
-  ScanOutput out;
+  ScanOutput out = startScanOutput(scan, index);
   ScanStats& st = out.stats;
-  st.index = index;
-  st.stamp = scan.stamp;
-  st.raw_points = scan.points.size();
-  st.has_point_times = scan.has_point_times;
   st.status = ScanStatus::kFromTrajectory;
   std::size_t dropped = 0, kept_in_range = 0;
   TimeNs t_last = scan.stamp;

@@ -432,6 +432,21 @@ EvaluationResult evaluateInventory(const CrackInventory& inv, const GroundTruth&
   return r;
 }
 
+nlohmann::json evaluationHeadlineJson(const EvaluationResult& r) {
+  return {{"reference_stations", r.reference_stations}, {"measured", r.measured},
+          {"share_measured", r.share_measured}, {"reference_in_view", r.reference_in_view},
+          {"share_measured_in_view", r.share_measured_in_view}, {"mean_abs_error_mm", r.mean_abs_error_mm},
+          {"mean_rel_error", r.mean_rel_error}, {"max_error_mm", r.max_error_mm},
+          {"mean_abs_error_mask_mm", r.mean_abs_error_mask_mm},
+          {"mean_abs_error_profile_mm", r.mean_abs_error_profile_mm},
+          {"mean_rel_error_mask", r.mean_rel_error_mask},
+          {"mean_rel_error_profile", r.mean_rel_error_profile},
+          {"mean_position_error_mm", r.mean_position_error_mm},
+          {"median_position_error_mm", r.median_position_error_mm},
+          {"stations_off_crack", r.stations_off_crack}, {"cracks_found", r.cracks_found},
+          {"cracks_reference", r.cracks_reference}};
+}
+
 void writeEvaluationJson(const EvaluationResult& r, const std::string& path) {
   auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
   nlohmann::json j;

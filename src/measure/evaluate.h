@@ -2,6 +2,8 @@
 // Evaluation of a crack inventory against the simulator's ground truth (the GT folder written by
 // `crackscan simulate`: stations.json / stations.csv, cracks.json): the paper's table 6 (id,
 // calculated, reference, AE, RE, ME), matched by station position.
+#include <nlohmann/json.hpp>
+
 #include <functional>
 #include <limits>
 #include <optional>
@@ -173,6 +175,9 @@ struct EvaluationResult {
 
 EvaluationResult evaluateInventory(const CrackInventory& inventory, const GroundTruth& gt,
                                    const EvaluationOptions& options = {});
+/// The headline figures (summary.json "eval" of `crackscan measure --gt`).
+nlohmann::json evaluationHeadlineJson(const EvaluationResult& result);
+
 /// eval.json: summary and table 6 rows.
 void writeEvaluationJson(const EvaluationResult& result, const std::string& path);
 

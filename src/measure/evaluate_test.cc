@@ -162,5 +162,17 @@ TEST(Evaluate, ShareMeasuredCountsInViewStationsAndKeepsAllStationsFigure) {
   EXPECT_DOUBLE_EQ(all.share_measured, all.share_measured_all);
 }
 
+TEST(Evaluate, HeadlineJson) {
+  EvaluationResult r;
+  r.reference_stations = 7;
+  r.measured = 5;
+  r.mean_abs_error_mm = 0.04;
+  const nlohmann::json j = evaluationHeadlineJson(r);
+  EXPECT_EQ(j["reference_stations"].get<std::size_t>(), 7u);
+  EXPECT_EQ(j["measured"].get<std::size_t>(), 5u);
+  EXPECT_DOUBLE_EQ(j["mean_abs_error_mm"].get<double>(), 0.04);
+  EXPECT_EQ(j.size(), 17u);
+}
+
 }  // namespace
 }  // namespace crackscan::measure

@@ -29,6 +29,14 @@ double readNum(const nlohmann::json& j, const char* key) {
 Vec3 readVec3(const nlohmann::json& j) { return Vec3(j.at(0).get<double>(), j.at(1).get<double>(), j.at(2).get<double>()); }
 Vec2 readVec2(const nlohmann::json& j) { return Vec2(j.at(0).get<double>(), j.at(1).get<double>()); }
 
+/// The width estimates a Station and a StationView share (null = NaN = not measured).
+template <class W>
+void readWidths(const nlohmann::json& j, W& w) {
+  w.width_mm = readNum(j, "width_mm");
+  w.width_mask_mm = readNum(j, "width_mask_mm");
+  w.width_profile_mm = readNum(j, "width_profile_mm");
+}
+
 }  // namespace
 
 void writeInventoryJson(const CrackInventory& inv, const std::string& path) {
@@ -128,10 +136,8 @@ CrackInventory readInventoryJson(const std::string& path) {
         s.p_world = readVec3(js.at("p"));
         s.n_world = readVec3(js.at("n"));
         s.tangent = readVec3(js.at("tangent"));
-        s.width_mm = readNum(js, "width_mm");
+        readWidths(js, s);
         s.uncertainty_mm = readNum(js, "uncertainty_mm");
-        s.width_mask_mm = readNum(js, "width_mask_mm");
-        s.width_profile_mm = readNum(js, "width_profile_mm");
         s.best_footprint_mm_per_px = js.value("best_footprint_mm_per_px", 0.0);
         s.views_used = js.value("views_used", std::size_t{0});
         s.views_seen = js.value("views_seen", std::size_t{0});
@@ -142,9 +148,7 @@ CrackInventory readInventoryJson(const std::string& path) {
           v.pixel = readVec2(jv.at("pixel"));
           v.edge_left_px = readVec2(jv.at("edge_left_px"));
           v.edge_right_px = readVec2(jv.at("edge_right_px"));
-          v.width_mm = readNum(jv, "width_mm");
-          v.width_mask_mm = readNum(jv, "width_mask_mm");
-          v.width_profile_mm = readNum(jv, "width_profile_mm");
+          readWidths(jv, v);
           v.footprint_mm_per_px = jv.value("footprint_mm_per_px", 0.0);
           v.view_angle_deg = jv.value("view_angle_deg", 0.0);
           v.range_m = jv.value("range_m", 0.0);

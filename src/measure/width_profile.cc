@@ -143,4 +143,26 @@ GaugeProfile readGaugeProfileCsv(const std::string& path) {
   return g;
 }
 
+WidthErrorStats widthErrorStats(const std::vector<double>& abs_error_px, const std::vector<double>& abs_error_mm) {
+  if (abs_error_mm.empty() || abs_error_px.size() != abs_error_mm.size())
+    throw std::invalid_argument("widthErrorStats: need equally many (> 0) px and mm errors");
+  auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return s / static_cast<double>(v.size());
+  };
+  auto share = [&](double t) {
+    return static_cast<double>(std::count_if(abs_error_mm.begin(), abs_error_mm.end(), [&](double e) { return e <= t; })) /
+           static_cast<double>(abs_error_mm.size());
+  };
+  WidthErrorStats r;
+  r.profiles = abs_error_mm.size();
+  r.mae_px = mean(abs_error_px);
+  r.mae_mm = mean(abs_error_mm);
+  r.within_0_025mm = share(0.025);
+  r.within_0_05mm = share(0.05);
+  r.within_0_1mm = share(0.1);
+  return r;
+}
+
 }  // namespace crackscan::measure

@@ -47,4 +47,13 @@ struct GaugeProfile {
 /// Throws std::runtime_error naming the file and the missing column or bad value.
 GaugeProfile readGaugeProfileCsv(const std::string& path);
 
+/// Error figures of width estimates against gauge readings (`crackscan width-profiles`).
+struct WidthErrorStats {
+  std::size_t profiles = 0;
+  double mae_px = 0, mae_mm = 0;  ///< mean absolute error [px], [mm]
+  double within_0_025mm = 0, within_0_05mm = 0, within_0_1mm = 0;  ///< share of |error| <= 0.025 / 0.05 / 0.1 mm
+};
+/// Absolute errors per profile, same length; throws std::invalid_argument when empty or unequal.
+WidthErrorStats widthErrorStats(const std::vector<double>& abs_error_px, const std::vector<double>& abs_error_mm);
+
 }  // namespace crackscan::measure

@@ -111,5 +111,17 @@ TEST(WidthProfile, RealGaugeProfilesRegression) {
   EXPECT_LT(abs_mm / n, 0.087);
 }
 
+TEST(WidthProfile, ErrorStats) {
+  const WidthErrorStats s = widthErrorStats({0.1, 0.3, 0.2, 0.4}, {0.01, 0.04, 0.08, 0.2});
+  EXPECT_EQ(s.profiles, 4u);
+  EXPECT_DOUBLE_EQ(s.mae_px, 0.25);
+  EXPECT_DOUBLE_EQ(s.mae_mm, 0.0825);
+  EXPECT_DOUBLE_EQ(s.within_0_025mm, 0.25);
+  EXPECT_DOUBLE_EQ(s.within_0_05mm, 0.5);
+  EXPECT_DOUBLE_EQ(s.within_0_1mm, 0.75);
+  EXPECT_THROW(widthErrorStats({}, {}), std::invalid_argument);
+  EXPECT_THROW(widthErrorStats({0.1}, {0.1, 0.2}), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace crackscan::measure

@@ -5,6 +5,7 @@
 // and the --print-config section order all come from it. A new stage is one file in stages/ and
 // one row in stage_table.cc.
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace crackscan::pipeline {
@@ -12,6 +13,20 @@ namespace crackscan::pipeline {
 struct StageContext;
 
 struct StageDef {
+  StageDef() = default;
+  /// One row in one expression (the fields below, in this order).
+  StageDef(std::string name, std::string folder, std::vector<std::string> inputs, std::vector<std::string> outputs,
+           std::vector<std::string> products, std::vector<std::string> options_sections, void (*run)(StageContext&),
+           bool reads_recording = false)
+      : name(std::move(name)),
+        folder(std::move(folder)),
+        inputs(std::move(inputs)),
+        outputs(std::move(outputs)),
+        products(std::move(products)),
+        options_sections(std::move(options_sections)),
+        reads_recording(reads_recording),
+        run(run) {}
+
   std::string name;    ///< "odometry": --from / --to, manifest, log
   /// "01-odometry": its folder inside --out. Given per row (not counted), so that inserting a row
   /// renames no folder of an existing run.

@@ -232,6 +232,28 @@ void flatFocus(Patch& P, const PathPlan& plan, double d) {
 }
 
 /// A deck slab overhead on two walls; the rig walks an arc beneath it, looking up at the soffit.
+/// Two rows along a vertical face of `host` in the plane y = 0, seen from +y (u = x in [-L/2, L/2],
+/// v = z in [0, H]): rows up to `row_top` [m], a path span of 1.2-2.2 m (at most `max_span`) at least
+/// `end_margin` [m] from either end; adds the focus patch.
+PathPlan planAlongXzFace(Built& b, Rng& g, int host, double L, double H, double standoff, double row_top,
+                         double max_span, double end_margin) {
+  PathPlan plan;
+  plan.standoff = standoff;
+  plan.rows = drawRows(g, row_top);
+  plan.view = flatView(Vec3(0, 0, 0), Vec3::UnitX(), Vec3::UnitY());
+  const double span = std::min(g.uniform(1.2, 2.2), max_span);
+  plan.u_start = g.uniform(-L / 2 + end_margin, L / 2 - end_margin - span);
+  plan.u_end = plan.u_start + span;
+  Patch P;
+  P.host = host;
+  P.eu = Vec3::UnitX();
+  P.ev = Vec3::UnitZ();
+  P.fu0 = -L / 2; P.fu1 = L / 2; P.fv0 = 0; P.fv1 = H;
+  flatFocus(P, plan, plan.standoff);
+  b.patches.push_back(P);
+  return plan;
+}
+
 PathPlan buildDeckSoffit(Built& b, Rng& g) {
   const double L = g.uniform(6, 8), W = g.uniform(3, 5), T = g.uniform(0.25, 0.4), hs = g.uniform(2.3, 2.8);
   const int deck = addBox(b, "deck", Vec3(0, 0, hs + T / 2), Vec3(L, W, T), b.concrete, true);
@@ -336,22 +358,8 @@ PathPlan buildWall(Built& b, Rng& g) {
   const int wall = addBox(b, "wall", Vec3(0, -t / 2, H / 2), Vec3(L, t, H), b.concrete, true);
   b.aabb_min = Vec3(-L / 2, -t, 0);
   b.aabb_max = Vec3(L / 2, 0, H);
-  PathPlan plan;
-  plan.standoff = drawStandoff(g);
-  plan.rows = drawRows(g, std::min(1.9, H - 0.4));
-  plan.view = flatView(Vec3(0, 0, 0), Vec3::UnitX(), Vec3::UnitY());
-  const double span = std::min(g.uniform(1.2, 2.2), L - 1.0);
-  plan.u_start = g.uniform(-L / 2 + 0.5, L / 2 - 0.5 - span);
-  plan.u_end = plan.u_start + span;
-  Patch P;
-  P.host = wall;
-  P.o = Vec3(0, 0, 0);
-  P.eu = Vec3::UnitX();
-  P.ev = Vec3::UnitZ();
-  P.fu0 = -L / 2; P.fu1 = L / 2; P.fv0 = 0; P.fv1 = H;
-  flatFocus(P, plan, plan.standoff);
-  b.patches.push_back(P);
-  return plan;
+  const double standoff = drawStandoff(g);
+  return planAlongXzFace(b, g, wall, L, H, standoff, std::min(1.9, H - 0.4), L - 1.0, 0.5);
 }
 
 PathPlan buildPier(Built& b, Rng& g, bool sparse) {
@@ -403,21 +411,8 @@ PathPlan buildGirderWeb(Built& b, Rng& g, bool sparse) {
   }
   b.aabb_min = Vec3(-L / 2, -tw, -tb);
   b.aabb_max = Vec3(L / 2, B + tw, hw + td);
-  PathPlan plan;
-  plan.standoff = std::min(drawStandoff(g), B - 1.2);
-  plan.rows = drawRows(g, std::min(1.9, hw - 0.3));
-  plan.view = flatView(Vec3(0, 0, 0), Vec3::UnitX(), Vec3::UnitY());
-  const double span = std::min(g.uniform(1.2, 2.2), L - 1.5);
-  plan.u_start = g.uniform(-L / 2 + 0.7, L / 2 - 0.7 - span);
-  plan.u_end = plan.u_start + span;
-  Patch P;
-  P.host = web;
-  P.eu = Vec3::UnitX();
-  P.ev = Vec3::UnitZ();
-  P.fu0 = -L / 2; P.fu1 = L / 2; P.fv0 = 0; P.fv1 = hw;
-  flatFocus(P, plan, plan.standoff);
-  b.patches.push_back(P);
-  return plan;
+  const double standoff = std::min(drawStandoff(g), B - 1.2);
+  return planAlongXzFace(b, g, web, L, hw, standoff, std::min(1.9, hw - 0.3), L - 1.5, 0.7);
 }
 
 PathPlan buildTunnel(Built& b, Rng& g, bool sparse) {

@@ -6,6 +6,7 @@
 
 #include "sim/scene.h"
 #include "sim/scene_spec.h"
+#include "sim/simulator.h"
 
 namespace crackscan::sim {
 namespace {
@@ -273,6 +274,21 @@ TEST(SceneSpec, PresetsLoadAndDrape) {
   EXPECT_NEAR(wmin, 0.2, 1e-9);
   EXPECT_NEAR(wmax, 1.8, 1e-9);
   EXPECT_THROW(presetScene("no-such-preset"), std::runtime_error);
+}
+
+TEST(Simulator, SummaryJson) {
+  SimulationSummary s;
+  s.scene = "unit";
+  s.image_width = 640;
+  s.image_height = 480;
+  s.files = {"recording.bag"};
+  s.total_bytes = 1234;
+  const nlohmann::json j = toJson(s);
+  EXPECT_EQ(j["scene"], "unit");
+  EXPECT_EQ(j["image_size"], nlohmann::json({640, 480}));
+  EXPECT_EQ(j["files"], nlohmann::json({"recording.bag"}));
+  EXPECT_EQ(j["total_bytes"].get<std::uint64_t>(), 1234u);
+  EXPECT_EQ(j.size(), 20u);
 }
 
 }  // namespace

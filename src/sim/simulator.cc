@@ -207,4 +207,27 @@ SimulationSummary simulate(const SceneSpec& spec_in, const SimulateOptions& opt)
   return sum;
 }
 
+nlohmann::json toJson(const SimulationSummary& s) {
+  return {{"scene", s.scene},
+          {"recording", s.recording_path},
+          {"files", s.files},
+          {"images", s.images},
+          {"image_size", {s.image_width, s.image_height}},
+          {"scans", s.scans},
+          {"imu_samples", s.imu_samples},
+          {"lidar_points", s.lidar_points},
+          {"cracks", s.cracks},
+          {"stations", s.stations},
+          {"mask_pixels", s.mask_pixels},
+          {"duration_s", s.duration_s},
+          {"camera_rays", s.camera_rays},
+          {"rays_per_second", s.rays_per_second},
+          {"supersampled_fraction", s.supersampled_fraction},
+          {"render_seconds", s.render_seconds},
+          {"lidar_seconds", s.lidar_seconds},
+          {"total_seconds", s.total_seconds},
+          {"recording_bytes", s.recording_bytes},
+          {"total_bytes", s.total_bytes}};
+}
+
 }  // namespace crackscan::sim

@@ -2,6 +2,8 @@
 // The handheld-rig simulator as a whole: scene + trajectory -> recording (ROS1 bag or folder),
 // calibration, ground-truth trajectories, crack masks, crack polylines, reference stations and
 // the object's true dimensions. Output layout: docs/scene-format.md ("Outputs").
+#include <nlohmann/json.hpp>
+
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -48,5 +50,8 @@ struct SimulationSummary {
 
 /// Runs the simulation; throws std::runtime_error for unwritable output or a bad scene.
 SimulationSummary simulate(const SceneSpec& spec, const SimulateOptions& options);
+
+/// summary.json of `crackscan simulate` (every field; image_size = [width, height]).
+nlohmann::json toJson(const SimulationSummary& s);
 
 }  // namespace crackscan::sim

@@ -36,14 +36,8 @@ void run(StageContext& ctx) {
 }  // namespace
 
 StageDef cleaningStage() {
-  StageDef d;
-  d.name = "cleaning";
-  d.folder = "02-cleaning";
-  d.inputs = {"odometry/trajectory_imu.tum", "odometry/map_dense.pcd"};
-  d.outputs = {"cloud_clean.ply"};
-  d.options_sections = {"cleaning"};
-  d.run = run;
-  return d;
+  return {"cleaning", "02-cleaning", {"odometry/trajectory_imu.tum", "odometry/map_dense.pcd"}, {"cloud_clean.ply"}, {},
+          {"cleaning"}, run};
 }
 
 }  // namespace crackscan::pipeline

@@ -43,16 +43,10 @@ void run(StageContext& ctx) {
 }  // namespace
 
 StageDef fusionStage() {
-  StageDef d;
-  d.name = "fusion";
-  d.folder = "06-fusion";
-  d.inputs = {"odometry/trajectory_imu.tum", "cleaning/cloud_clean.ply", "keyframes/keyframes.json",
-              "keyframes/images", "refinement/masks", "keyframes/calibration.yaml"};
-  d.outputs = {"fused.ply", "images.json"};
-  d.products = {"cloud.ply"};
-  d.options_sections = {"fusion"};
-  d.run = run;
-  return d;
+  return {"fusion", "06-fusion",
+          {"odometry/trajectory_imu.tum", "cleaning/cloud_clean.ply", "keyframes/keyframes.json", "keyframes/images",
+           "refinement/masks", "keyframes/calibration.yaml"},
+          {"fused.ply", "images.json"}, {"cloud.ply"}, {"fusion"}, run};
 }
 
 }  // namespace crackscan::pipeline

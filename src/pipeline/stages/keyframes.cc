@@ -131,15 +131,8 @@ std::vector<Keyframe> readKeyframes(const std::string& p) {
 }
 
 StageDef keyframesStage() {
-  StageDef d;
-  d.name = "keyframes";
-  d.folder = "03-keyframes";
-  d.inputs = {"odometry/trajectory_imu.tum", "cleaning/cloud_clean.ply"};
-  d.outputs = {"keyframes.json", "images", "calibration.yaml"};
-  d.options_sections = {"keyframes"};
-  d.reads_recording = true;
-  d.run = run;
-  return d;
+  return {"keyframes", "03-keyframes", {"odometry/trajectory_imu.tum", "cleaning/cloud_clean.ply"},
+          {"keyframes.json", "images", "calibration.yaml"}, {}, {"keyframes"}, run, /*reads_recording=*/true};
 }
 
 }  // namespace crackscan::pipeline

@@ -54,16 +54,10 @@ void run(StageContext& ctx) {
 }  // namespace
 
 StageDef measurementStage() {
-  StageDef d;
-  d.name = "measurement";
-  d.folder = "07-measurement";
-  d.inputs = {"keyframes/keyframes.json", "keyframes/images", "refinement/masks", "fusion/fused.ply",
-              "keyframes/calibration.yaml"};
-  d.outputs = {"measurement.json", "cracks.csv"};
-  d.products = {"cracks.json", "cracks.csv"};
-  d.options_sections = {"measurement", "inventory"};
-  d.run = run;
-  return d;
+  return {"measurement", "07-measurement",
+          {"keyframes/keyframes.json", "keyframes/images", "refinement/masks", "fusion/fused.ply",
+           "keyframes/calibration.yaml"},
+          {"measurement.json", "cracks.csv"}, {"cracks.json", "cracks.csv"}, {"measurement", "inventory"}, run};
 }
 
 }  // namespace crackscan::pipeline

@@ -16,6 +16,18 @@
 namespace crackscan::pipeline {
 namespace {
 
+/// lio::runRecordingOdometry on --recording with a progress bar `what`; the reader's warnings
+/// become the stage's.
+lio::RecordingOdometry runOnRecording(StageContext& ctx, const lio::RecordingOdometryOptions& ro, const char* what) {
+  spdlog::info("reading {}", ctx.inputs.recording);
+  ProgressBar bar(what);
+  lio::RecordingOdometry r =
+      lio::runRecordingOdometry(ctx.inputs.recording, ctx.calibration.T_imu_lidar, ro, bar.callback());
+  bar.finish();
+  for (const auto& w : r.read.warnings) ctx.warn(w);
+  return r;
+}
+
 /// --trajectory: the map places every LiDAR point with the trajectory interpolated at the point's
 /// own time (this undistorts the sweep too); the trajectory itself is copied.
 void handIn(StageContext& ctx, lio::RecordingOdometryOptions ro) {
@@ -23,12 +35,7 @@ void handIn(StageContext& ctx, lio::RecordingOdometryOptions ro) {
   ro.trajectory = io::readTum(file);
   const Trajectory& traj = ro.trajectory;
   if (traj.size() < 2) throw std::runtime_error(file + ": needs at least 2 poses");
-  spdlog::info("reading {}", ctx.inputs.recording);
-  ProgressBar bar("map from trajectory");
-  const lio::RecordingOdometry r =
-      lio::runRecordingOdometry(ctx.inputs.recording, ctx.calibration.T_imu_lidar, ro, bar.callback());
-  bar.finish();
-  for (const auto& w : r.read.warnings) ctx.warn(w);
+  const lio::RecordingOdometry r = runOnRecording(ctx, ro, "map from trajectory");
   const lio::OdometryResult& res = r.odometry;
   if (res.dense.p_world.empty())
     throw std::runtime_error(file + ": no LiDAR point lies inside the trajectory's time range [" +
@@ -53,12 +60,7 @@ void run(StageContext& ctx) {
   ro.lio = ctx.options.odometry;
   ro.imu_acc_in_g = ctx.calibration.imu_acc_in_g;
   if (!ctx.inputs.trajectory.empty()) return handIn(ctx, ro);
-  spdlog::info("reading {}", ctx.inputs.recording);
-  ProgressBar bar("odometry");
-  const lio::RecordingOdometry r =
-      lio::runRecordingOdometry(ctx.inputs.recording, ctx.calibration.T_imu_lidar, ro, bar.callback());
-  bar.finish();
-  for (const auto& w : r.read.warnings) ctx.warn(w);
+  const lio::RecordingOdometry r = runOnRecording(ctx, ro, "odometry");
   const lio::OdometryResult& res = r.odometry;
   for (const auto& w : res.report.warnings) ctx.warn("odometry: " + w);
   if (res.lidar_trajectory.size() < 2)
@@ -88,14 +90,8 @@ void run(StageContext& ctx) {
 }  // namespace
 
 StageDef odometryStage() {
-  StageDef d;
-  d.name = "odometry";
-  d.folder = "01-odometry";
-  d.outputs = {"trajectory_imu.tum", "trajectory_lidar.tum", "map_dense.pcd"};
-  d.options_sections = {"odometry"};
-  d.reads_recording = true;
-  d.run = run;
-  return d;
+  return {"odometry", "01-odometry", {}, {"trajectory_imu.tum", "trajectory_lidar.tum", "map_dense.pcd"}, {},
+          {"odometry"}, run, /*reads_recording=*/true};
 }
 
 }  // namespace crackscan::pipeline

@@ -116,14 +116,8 @@ void run(StageContext& ctx) {
 }  // namespace
 
 StageDef refinementStage() {
-  StageDef d;
-  d.name = "refinement";
-  d.folder = "05-refinement";
-  d.inputs = {"keyframes/keyframes.json", "keyframes/images", "segmentation/masks"};
-  d.outputs = {"masks", "logs"};
-  d.options_sections = {"refinement"};
-  d.run = run;
-  return d;
+  return {"refinement", "05-refinement", {"keyframes/keyframes.json", "keyframes/images", "segmentation/masks"},
+          {"masks", "logs"}, {}, {"refinement"}, run};
 }
 
 }  // namespace crackscan::pipeline

@@ -402,15 +402,10 @@ void run(StageContext& ctx) {
 }  // namespace
 
 StageDef reportStage() {
-  StageDef d;
-  d.name = "report";
-  d.folder = "08-report";
-  d.inputs = {"odometry/trajectory_imu.tum", "keyframes/keyframes.json", "keyframes/images", "refinement/masks",
-              "fusion/fused.ply", "measurement/measurement.json", "keyframes/calibration.yaml"};
-  d.products = {"report.html", "timings.json"};
-  d.options_sections = {"report"};
-  d.run = run;
-  return d;
+  return {"report", "08-report",
+          {"odometry/trajectory_imu.tum", "keyframes/keyframes.json", "keyframes/images", "refinement/masks",
+           "fusion/fused.ply", "measurement/measurement.json", "keyframes/calibration.yaml"},
+          {}, {"report.html", "timings.json"}, {"report"}, run};
 }
 
 }  // namespace crackscan::pipeline

@@ -92,14 +92,9 @@ void run(StageContext& ctx) {
 }  // namespace
 
 StageDef segmentationStage() {
-  StageDef d;
-  d.name = "segmentation";
-  d.folder = "04-segmentation";
-  d.inputs = {"keyframes/keyframes.json", "keyframes/images", "keyframes/calibration.yaml"};
-  d.outputs = {"masks", "prob"};
-  d.options_sections = {"segmentation"};
-  d.run = run;
-  return d;
+  return {"segmentation", "04-segmentation",
+          {"keyframes/keyframes.json", "keyframes/images", "keyframes/calibration.yaml"}, {"masks", "prob"}, {},
+          {"segmentation"}, run};
 }
 
 }  // namespace crackscan::pipeline
