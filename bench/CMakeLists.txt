@@ -19,7 +19,7 @@ if(TARGET crackscan_lio_simcases)
   crackscan_add_bench(lio_scene_bench lio DEPS crackscan_lio_simcases)
 endif()
 # fusion: visibility tests per second; evaluation clouds on the simulator's true surfaces / LiDAR with GT poses.
-crackscan_add_bench(fusion_bench fusion DEPS crackscan_fusion)
+crackscan_add_bench(fusion_bench fusion DEPS crackscan_fusion crackscan_sim)
 crackscan_add_bench(fusion_gt_cloud fusion DEPS crackscan_fusion nlohmann_json::nlohmann_json)
 # refine: ridge tracking time per keyframe.
 crackscan_add_bench(ridge_bench refine DEPS crackscan_refine opencv_imgcodecs)

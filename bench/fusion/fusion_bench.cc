@@ -41,10 +41,11 @@ int main(int argc, char** argv) {
   app.add_option("runs", runs, "runs per figure (median)")->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("image_width", width, "[px] camera width (the reference camera scaled)")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
-  testing::TestScene scene;
-  scene.plane_half = 0.6;
+  testing::TestSceneOptions so;
+  so.plane_half = 0.6;
+  const testing::TestScene scene(so);
   // Spacing so that the plane holds about n_target points.
-  const double spacing = 2 * scene.plane_half / std::sqrt(n_target);
+  const double spacing = 2 * so.plane_half / std::sqrt(n_target);
   const auto pts = scene.samplePoints(spacing);
   // Reference rig's camera, scaled to the requested width, looking down from 0.9 m so that the
   // whole cloud is in view.

@@ -8,7 +8,7 @@ crackscan_add_library(crackscan_calib
 
 crackscan_add_test(calib_test
   SOURCES nid_test.cc nelder_mead_test.cc lidar_camera_test.cc intrinsics_test.cc refine_trials_test.cc
-  DEPS crackscan_calib)
+  DEPS crackscan_calib crackscan_sim)
 if(TARGET calib_test)
   # The real-data reader test finds /work/shared-style data beside the source tree.
   target_compile_definitions(calib_test PRIVATE CALIB_TEST_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")

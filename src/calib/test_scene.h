@@ -1,11 +1,18 @@
 #pragma once
 // Synthetic data shared by calib_test and calib_eval: a textured two-depth scene for the
-// LiDAR-camera refinement and chessboard viewing poses for the intrinsics.
+// LiDAR-camera refinement and chessboard viewing poses for the intrinsics. The two-depth geometry
+// is a sim::Scene (two planes, in the camera frame) and its rays are cast by sim::Scene::raycast;
+// the grey texture stays here as an exact analytic function (sim's materials are procedural noise).
+#include <algorithm>
 #include <cmath>
+#include <memory>
 #include <random>
+#include <stdexcept>
 #include <vector>
 
 #include "calib/lidar_camera.h"
+#include "sim/scene.h"
+#include "sim/scene_spec.h"
 
 namespace crackscan::calib::testing {
 
@@ -16,22 +23,50 @@ inline double planeTexture(double x, double y) {
   return std::clamp(v, 0.0, 1.0);
 }
 
-/// A camera looking at two planes (z = 2 m where the ray goes left, z = 4 m right) and LiDAR
+/// Two planes facing the camera (camera frame as the sim world): z = 2 m over x < 0 (a bounded
+/// half-plane 20 m wide) and z = 4 m everywhere (unbounded, seen where the near one is not).
+inline sim::Scene twoPlaneScene() {
+  auto s = std::make_shared<sim::SceneSpec>();
+  s->name = "calib-two-planes";
+  sim::MaterialSpec m;
+  m.name = "plain";
+  m.type = sim::MaterialType::kPlain;
+  s->materials.push_back(m);
+  const double w = 20.0;  // [m]
+  sim::PrimitiveSpec near_plane;
+  near_plane.name = "near";
+  near_plane.type = sim::PrimitiveType::kPlane;
+  near_plane.T_world_local = makePose(Mat3::Identity(), Vec3(-w / 2, 0, 2.0));
+  near_plane.size = Vec3(w, 2 * w, 0);
+  s->primitives.push_back(near_plane);
+  sim::PrimitiveSpec far_plane;
+  far_plane.name = "far";
+  far_plane.type = sim::PrimitiveType::kPlane;
+  far_plane.T_world_local = makePose(Mat3::Identity(), Vec3(0, 0, 4.0));
+  far_plane.size = Vec3::Zero();  // unbounded
+  s->primitives.push_back(far_plane);
+  return sim::Scene(s);
+}
+
+/// A camera looking at twoPlaneScene() (z = 2 m where the ray goes left, z = 4 m right) and LiDAR
 /// points on them with intensity 1 - texture (inverted contrast, as different modalities do).
 inline CalibFrame twoPlaneFrame(const CameraModel& cam, const Pose& T_lidar_camera, int point_step_px = 2,
                                 std::uint64_t seed = 1) {
+  const sim::Scene scene = twoPlaneScene();
+  auto surfaceAt = [&](const Vec2& px) {  // camera-frame point seen through a (sub)pixel
+    const auto hit = scene.raycast(sim::Ray{Vec3::Zero(), *cam.unproject(px)});
+    if (!hit) throw std::logic_error("twoPlaneFrame: a camera ray misses the far plane");
+    return hit->p_world;
+  };
   CalibFrame f;
   f.name = "synthetic";
   f.image = cv::Mat(cam.height, cam.width, CV_8UC1);
-  auto depthFor = [](const Vec3& ray) { return ray.x() < 0 ? 2.0 : 4.0; };
   for (int y = 0; y < cam.height; ++y)
     for (int x = 0; x < cam.width; ++x) {
       double acc = 0;
       for (int s = 0; s < 4; ++s) {  // 2x2 supersampling
-        const auto ray = cam.unproject(Vec2(x - 0.25 + 0.5 * (s % 2), y - 0.25 + 0.5 * (s / 2)));
-        const Vec3 r = *ray / ray->z();
-        const double z = depthFor(r);
-        acc += planeTexture(r.x() * z, r.y() * z);
+        const Vec3 p = surfaceAt(Vec2(x - 0.25 + 0.5 * (s % 2), y - 0.25 + 0.5 * (s / 2)));
+        acc += planeTexture(p.x(), p.y());
       }
       f.image.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(std::lround(255 * acc / 4));
     }
@@ -39,10 +74,7 @@ inline CalibFrame twoPlaneFrame(const CameraModel& cam, const Pose& T_lidar_came
   std::normal_distribution<double> noise(0, 0.02);
   for (int y = 0; y < cam.height; y += point_step_px)
     for (int x = 0; x < cam.width; x += point_step_px) {
-      const auto ray = cam.unproject(Vec2(x + 0.37, y + 0.61));
-      const Vec3 r = *ray / ray->z();
-      const double z = depthFor(r);
-      const Vec3 p_camera = r * z;
+      const Vec3 p_camera = surfaceAt(Vec2(x + 0.37, y + 0.61));
       f.points_lidar.push_back((T_lidar_camera * p_camera).cast<float>());
       f.intensity.push_back(static_cast<float>(100 * (1.0 - planeTexture(p_camera.x(), p_camera.y()) + noise(rng))));
     }

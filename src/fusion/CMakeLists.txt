@@ -13,4 +13,4 @@ target_link_libraries(crackscan_fusion PRIVATE crackscan_qhull)
 
 crackscan_add_test(fusion_test
   SOURCES fusion_test.cc visibility_test.cc eval_test.cc projection_check_test.cc
-  DEPS crackscan_fusion opencv_imgcodecs)
+  DEPS crackscan_fusion crackscan_sim opencv_imgcodecs)

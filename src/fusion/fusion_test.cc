@@ -139,8 +139,9 @@ TEST(Fusion, RecoversAKnownTextureAndNeverDividesByZero) {
 }
 
 TEST(Fusion, LabelFusionFromFootprintMasksGivesIoUNearOne) {
-  TestScene scene;
-  scene.with_box = false;
+  testing::TestSceneOptions so;
+  so.with_box = false;
+  const TestScene scene(so);
   const CameraModel cam = testing::smallCamera(320, 240, 300);
   const auto views = renderViews(scene, cam, ringOfPoses(5, 0.25, 0.5), true);
   const auto pts = scene.samplePoints(0.004);

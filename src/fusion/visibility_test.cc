@@ -82,9 +82,10 @@ TEST(Visibility, FrustumUsesTheDistortedProjection) {
 }
 
 TEST(Visibility, HprAndZBufferAgreeBehindAWall) {
-  TestScene scene;
-  scene.box_lo = {-0.15, -0.02, 0.0};  // a wall 2 cm thick, 20 cm high
-  scene.box_hi = {0.15, 0.02, 0.2};
+  testing::TestSceneOptions so;
+  so.box_lo = {-0.15, -0.02, 0.0};  // a wall 2 cm thick, 20 cm high
+  so.box_hi = {0.15, 0.02, 0.2};
+  const TestScene scene(so);
   const CameraModel cam = testing::smallCamera(400, 300, 300);
   const Pose T = testing::lookAt({0.0, -0.45, 0.45}, {0.0, 0.1, 0.0});
   const Agreement a = compare(scene, T, cam, 0.004);
@@ -123,8 +124,9 @@ TEST(Visibility, DegenerateInputs) {
 }
 
 TEST(Normals, PlaneNormalsAndSpacing) {
-  TestScene scene;
-  scene.with_box = false;
+  testing::TestSceneOptions so;
+  so.with_box = false;
+  const TestScene scene(so);
   const auto pts = scene.samplePoints(0.01);
   const NormalsResult r = estimateNormals(pts, 12);
   EXPECT_EQ(r.failed, 0u);

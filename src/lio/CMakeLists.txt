@@ -4,7 +4,7 @@ crackscan_add_library(crackscan_lio
   SOURCES options.cc voxel_map.cc plane.cc state.cc odometry.cc trajectory_eval.cc outputs.cc trajectory_map.cc gt_frame.cc recording_odometry.cc
   DEPS crackscan_core crackscan_io TBB::tbb nlohmann_json::nlohmann_json)
 # Test support: an analytic room scene and rig (independent of src/sim).
-crackscan_add_library(crackscan_lio_synthetic SOURCES synthetic.cc DEPS crackscan_lio)
+crackscan_add_library(crackscan_lio_synthetic SOURCES synthetic.cc DEPS crackscan_lio crackscan_sim)
 crackscan_add_test(lio_test
   SOURCES voxel_map_test.cc plane_test.cc state_test.cc trajectory_eval_test.cc odometry_test.cc outputs_test.cc trajectory_map_test.cc gt_frame_test.cc options_test.cc
   DEPS crackscan_lio crackscan_lio_synthetic)

@@ -1,6 +1,10 @@
 #include "lio/synthetic.h"
 
 #include <cmath>
+#include <memory>
+#include <string>
+
+#include "sim/scene_spec.h"
 
 namespace crackscan::lio::synthetic {
 namespace {
@@ -26,50 +30,44 @@ double smootherstep(double x) {
 
 }  // namespace
 
-std::optional<double> Scene::raycast(const Vec3& origin, const Vec3& dir, double t_min, double t_max) const {
-  std::optional<double> best;
+Scene::Scene(const std::vector<Box>& boxes) {
+  auto spec = std::make_shared<sim::SceneSpec>();
+  spec->name = "lio-synthetic";
+  sim::MaterialSpec m;
+  m.name = "plain";
+  m.type = sim::MaterialType::kPlain;
+  spec->materials.push_back(m);
   for (const Box& b : boxes) {
-    const Mat3 Rt = b.T_world_box.linear().transpose();
-    const Vec3 o = Rt * (origin - b.T_world_box.translation());
-    const Vec3 d = Rt * dir;
-    double tn = -1e300, tf = 1e300;
-    bool miss = false;
-    for (int a = 0; a < 3; ++a) {
-      if (std::abs(d(a)) < 1e-15) {
-        if (std::abs(o(a)) > b.half(a)) miss = true;
-        continue;
-      }
-      double t1 = (-b.half(a) - o(a)) / d(a), t2 = (b.half(a) - o(a)) / d(a);
-      if (t1 > t2) std::swap(t1, t2);
-      tn = std::max(tn, t1);
-      tf = std::min(tf, t2);
-    }
-    if (miss || tn > tf) continue;
-    // Entering face from outside, or the far face from inside (room walls).
-    const double t = tn >= t_min ? tn : tf;
-    if (t < t_min || t > t_max) continue;
-    if (!best || t < *best) best = t;
+    sim::PrimitiveSpec p;
+    p.name = "box" + std::to_string(spec->primitives.size());
+    p.type = sim::PrimitiveType::kBox;
+    p.T_world_local = b.T_world_box;
+    p.size = 2 * b.half;
+    spec->primitives.push_back(p);
   }
-  return best;
+  world_ = std::make_shared<const sim::Scene>(spec);
+}
+
+std::optional<double> Scene::raycast(const Vec3& origin, const Vec3& dir, double t_min, double t_max) const {
+  // sim's box hit: the entering face from outside, or the far face from inside (room walls).
+  const auto hit = world_->raycast(sim::Ray{origin, dir}, t_min, t_max);
+  if (!hit) return std::nullopt;
+  return hit->t;
 }
 
 Scene roomScene() {
-  Scene s;
-  s.boxes.push_back(box(Vec3(0, 0, 1.5), Vec3(8, 6, 3)));             // room (seen from inside)
-  s.boxes.push_back(box(Vec3(2.2, 1.4, 1.5), Vec3(0.5, 0.5, 3.0)));   // pillar
-  s.boxes.push_back(box(Vec3(-1.8, -1.2, 0.4), Vec3(1.0, 0.6, 0.8), 30));  // rotated box
-  s.boxes.push_back(box(Vec3(0.3, 1.6, 0.84), Vec3(1.58, 0.3, 0.08)));     // walkway slab
-  s.boxes.push_back(box(Vec3(-0.3, 1.6, 0.4), Vec3(0.1, 0.3, 0.8)));       // its supports
-  s.boxes.push_back(box(Vec3(0.9, 1.6, 0.4), Vec3(0.1, 0.3, 0.8)));
-  s.boxes.push_back(box(Vec3(-2.5, 2.0, 1.0), Vec3(1.2, 0.05, 1.6), 20, 15));  // tilted board
-  return s;
+  return Scene({
+      box(Vec3(0, 0, 1.5), Vec3(8, 6, 3)),                    // room (seen from inside)
+      box(Vec3(2.2, 1.4, 1.5), Vec3(0.5, 0.5, 3.0)),          // pillar
+      box(Vec3(-1.8, -1.2, 0.4), Vec3(1.0, 0.6, 0.8), 30),    // rotated box
+      box(Vec3(0.3, 1.6, 0.84), Vec3(1.58, 0.3, 0.08)),       // walkway slab
+      box(Vec3(-0.3, 1.6, 0.4), Vec3(0.1, 0.3, 0.8)),         // its supports
+      box(Vec3(0.9, 1.6, 0.4), Vec3(0.1, 0.3, 0.8)),
+      box(Vec3(-2.5, 2.0, 1.0), Vec3(1.2, 0.05, 1.6), 20, 15),  // tilted board
+  });
 }
 
-Scene floorOnlyScene() {
-  Scene s;
-  s.boxes.push_back(box(Vec3(0, 0, -0.05), Vec3(100, 100, 0.1)));
-  return s;
-}
+Scene floorOnlyScene() { return Scene({box(Vec3(0, 0, -0.05), Vec3(100, 100, 0.1))}); }
 
 Vec3 Motion::position(double t) const {
   const double tau = t - s_.static_s;

@@ -1,13 +1,16 @@
 #pragma once
-// Test support for the odometry: an analytic scene of boxes, a smooth handheld-like motion with
-// exact derivatives (numerically differentiated to ~1e-9) and IMU / spinning-LiDAR simulation.
-// Independent of src/sim so the filter can be tested on its own; not part of the pipeline.
+// Test support for the odometry: a scene of boxes (sim box primitives, ray cast by sim::Scene),
+// a smooth handheld-like motion with exact derivatives (numerically differentiated to ~1e-9) and
+// IMU / spinning-LiDAR simulation with ideal sensors; not part of the pipeline. The filter's
+// tests on sim's own trajectories and sensor models are in lio/sim_scenes.h.
+#include <memory>
 #include <optional>
 #include <random>
 #include <vector>
 
 #include "core/pose.h"
 #include "core/sensor_data.h"
+#include "sim/scene.h"
 
 namespace crackscan::lio::synthetic {
 
@@ -16,11 +19,16 @@ struct Box {
   Vec3 half = Vec3::Constant(0.5);  ///< [m] half extents
 };
 
-/// Boxes seen from outside or inside (a room is a box the sensor sits in).
-struct Scene {
-  std::vector<Box> boxes;
-  /// Distance along the unit direction to the nearest surface in [t_min, t_max].
+/// Boxes seen from outside or inside (a room is a box the sensor sits in), as a sim::Scene.
+class Scene {
+ public:
+  explicit Scene(const std::vector<Box>& boxes);
+  /// Distance along the unit direction to the nearest surface in [t_min, t_max] (sim::Scene::raycast).
   std::optional<double> raycast(const Vec3& origin, const Vec3& dir, double t_min, double t_max) const;
+  const sim::Scene& world() const { return *world_; }
+
+ private:
+  std::shared_ptr<const sim::Scene> world_;
 };
 
 Scene roomScene();       ///< 8 x 6 x 3 m room with a pillar, a rotated box, a slab on supports
