@@ -14,22 +14,8 @@
 namespace crackscan::calib {
 namespace {
 
-CameraModel smallCamera() {
-  CameraModel c;
-  c.width = 160, c.height = 120;
-  c.fx = c.fy = 140, c.cx = 79.5, c.cy = 60.2;
-  c.dist = {-0.05, 0.01, 0, 0, 0};
-  return c;
-}
-
-LidarCameraOptions fastOptions() {
-  LidarCameraOptions o;
-  o.blur_sigmas_px = {2.0, 1.0};
-  o.min_points = 100;
-  o.starts = 2;
-  o.zbuffer_cell_px = 2;
-  return o;
-}
+CameraModel smallCamera() { return testing::smallCamera(true); }
+LidarCameraOptions fastOptions() { return testing::fastNidOptions(2, LidarCameraOptions{}.carry); }
 
 TEST(LidarCamera, NidIsLowestAtTheTruth) {
   const CameraModel cam = smallCamera();

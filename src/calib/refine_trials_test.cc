@@ -14,22 +14,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-CameraModel smallCamera() {
-  CameraModel c;
-  c.width = 160, c.height = 120;
-  c.fx = c.fy = 140, c.cx = 79.5, c.cy = 60.2;
-  return c;
-}
-
-LidarCameraOptions fastOptions() {
-  LidarCameraOptions o;
-  o.blur_sigmas_px = {2.0, 1.0};
-  o.min_points = 100;
-  o.starts = 1;
-  o.carry = 1;
-  o.zbuffer_cell_px = 2;
-  return o;
-}
+CameraModel smallCamera() { return testing::smallCamera(false); }
+LidarCameraOptions fastOptions() { return testing::fastNidOptions(1, 1); }
 
 TEST(RefineTrials, MedoidIsATrialAndChangesReferToTheGuess) {
   const CameraModel cam = smallCamera();

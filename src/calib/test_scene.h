@@ -16,6 +16,26 @@
 
 namespace crackscan::calib::testing {
 
+/// A 160 x 120 pinhole camera for the NID tests (with radial distortion when `distorted`).
+inline CameraModel smallCamera(bool distorted) {
+  CameraModel c;
+  c.width = 160, c.height = 120;
+  c.fx = c.fy = 140, c.cx = 79.5, c.cy = 60.2;
+  if (distorted) c.dist = {-0.05, 0.01, 0, 0, 0};
+  return c;
+}
+
+/// NID options small enough for unit tests on smallCamera() frames.
+inline LidarCameraOptions fastNidOptions(int starts, int carry) {
+  LidarCameraOptions o;
+  o.blur_sigmas_px = {2.0, 1.0};
+  o.min_points = 100;
+  o.starts = starts;
+  o.carry = carry;
+  o.zbuffer_cell_px = 2;
+  return o;
+}
+
 /// Smooth grey texture on a plane, in [0, 1].
 inline double planeTexture(double x, double y) {
   const double v = 0.5 + 0.2 * std::sin(7 * x + 1) * std::cos(5 * y) + 0.15 * std::sin(19 * x + 11 * y) +

@@ -10,6 +10,7 @@
 #include <random>
 
 #include "sim/motion.h"
+#include "sim/motion_testing.h"
 #include "sim/scene_spec.h"
 
 namespace crackscan::sim {
@@ -231,17 +232,8 @@ TEST(Trajectory, StaticStartIsExactlyAtRest) {
 
 TEST(Trajectory, DerivativesMatchCentralDifferences) {
   const BodyTrajectory traj(testTrajectory(), 3);
-  const double h = 1e-4;
-  double max_v = 0, max_a = 0, max_w = 0;
-  for (double t = 1.0; t < 119.0; t += 1.37) {
-    const Pose Tm = traj.T_world_imu(t - h), T = traj.T_world_imu(t), Tp = traj.T_world_imu(t + h);
-    const Vec3 v_fd = (Tp.translation() - Tm.translation()) / (2 * h);
-    const Vec3 a_fd = (Tp.translation() - 2 * T.translation() + Tm.translation()) / (h * h);
-    const Vec3 w_fd = logSO3(Tm.linear().transpose() * Tp.linear()) / (2 * h);
-    max_v = std::max(max_v, (v_fd - traj.velocity_world(t)).norm());
-    max_a = std::max(max_a, (a_fd - traj.acceleration_world(t)).norm());
-    max_w = std::max(max_w, (w_fd - traj.angular_velocity_body(t)).norm());
-  }
+  const testing::DerivativeErrors e = testing::derivativeErrors(traj, 1.0, 119.0, 1.37);
+  const double max_v = e.v, max_a = e.a, max_w = e.w;
   EXPECT_LT(max_v, 1e-7);
   EXPECT_LT(max_a, 1e-4);  // second difference: rounding ~ 1e-16 / h^2
   EXPECT_LT(max_w, 1e-7);

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "sim/motion.h"
+#include "sim/motion_testing.h"
 #include "sim/paths.h"
 #include "sim/scene_spec.h"
 #include "sim/simulator.h"
@@ -74,17 +75,8 @@ TEST(WaypointPath, PassesThroughEveryWaypointAimingAtItsLookAt) {
 TEST(WaypointPath, DerivativesMatchCentralDifferences) {
   const TrajectorySpec spec = wallSpec(true);
   const BodyTrajectory traj(spec, 5);
-  const double h = 1e-4;
-  double max_v = 0, max_a = 0, max_w = 0;
-  for (double t = 0.5; t < spec.duration_s - 0.5; t += 0.0371) {
-    const Pose Tm = traj.T_world_imu(t - h), T = traj.T_world_imu(t), Tp = traj.T_world_imu(t + h);
-    const Vec3 v_fd = (Tp.translation() - Tm.translation()) / (2 * h);
-    const Vec3 a_fd = (Tp.translation() - 2 * T.translation() + Tm.translation()) / (h * h);
-    const Vec3 w_fd = logSO3(Tm.linear().transpose() * Tp.linear()) / (2 * h);
-    max_v = std::max(max_v, (v_fd - traj.velocity_world(t)).norm());
-    max_a = std::max(max_a, (a_fd - traj.acceleration_world(t)).norm());
-    max_w = std::max(max_w, (w_fd - traj.angular_velocity_body(t)).norm());
-  }
+  const testing::DerivativeErrors e = testing::derivativeErrors(traj, 0.5, spec.duration_s - 0.5, 0.0371);
+  const double max_v = e.v, max_a = e.a, max_w = e.w;
   std::printf("waypoint path vs central differences: v %.3g m/s, a %.3g m/s^2, w %.3g rad/s\n", max_v, max_a, max_w);
   EXPECT_LT(max_v, 1e-7);
   EXPECT_LT(max_a, 1e-4);
