@@ -231,12 +231,17 @@ ReadReport streamFolder(const std::string& dir, const RecordingHandlers& handler
   StampOrderer images("images/", kAll, &report.skipped_images, &rep);
 
   // Directory order is arbitrary; sort so only real stamp problems are reported.
-  auto sortedEntries = [](const std::string& d) {
+  // LiDAR files are named by the stamp in ns, images by the stamp in seconds (an ns name read as
+  // seconds would overflow and scramble the order).
+  auto sortedEntries = [](const std::string& d, bool ns_names) {
     std::vector<fs::path> v;
     for (const auto& e : fs::directory_iterator(d)) v.push_back(e.path());
-    std::sort(v.begin(), v.end(), [](const fs::path& a, const fs::path& b) {
+    const auto stamp = [ns_names](const fs::path& p, TimeNs* t) {
+      return ns_names ? parseIntName(p.stem().string(), t) : parseStampSeconds(p.stem().string(), t);
+    };
+    std::sort(v.begin(), v.end(), [&stamp](const fs::path& a, const fs::path& b) {
       TimeNs ta = 0, tb = 0;
-      const bool pa = parseStampSeconds(a.stem().string(), &ta), pb = parseStampSeconds(b.stem().string(), &tb);
+      const bool pa = stamp(a, &ta), pb = stamp(b, &tb);
       if (pa != pb) return pa;
       return pa && ta != tb ? ta < tb : a < b;
     });
@@ -244,7 +249,7 @@ ReadReport streamFolder(const std::string& dir, const RecordingHandlers& handler
   };
 
   // LiDAR: one PCD per scan, named by the stamp in ns.
-  for (const auto& e : sortedEntries(lidar_dir)) {
+  for (const auto& e : sortedEntries(lidar_dir, true)) {
     const std::string file = e.string();
     if (extensionOf(file) != "pcd") continue;
     TimeNs stamp = 0;
@@ -348,7 +353,7 @@ ReadReport streamFolder(const std::string& dir, const RecordingHandlers& handler
 
   // Images: <seconds with 6 decimals>.jpg|png (stamp precision 1 us).
   if (options.read_images) {
-    for (const auto& e : sortedEntries(images_dir)) {
+    for (const auto& e : sortedEntries(images_dir, false)) {
       const std::string file = e.string();
       const std::string ext = extensionOf(file);
       if (ext != "jpg" && ext != "jpeg" && ext != "png") continue;

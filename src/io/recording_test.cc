@@ -425,6 +425,18 @@ TEST(Folder, RoundTrip) {
   EXPECT_TRUE(back.report.warnings.empty()) << allWarnings(back.report);
 }
 
+// LiDAR files are named by the stamp in ns: a listing in arbitrary directory order must come
+// back in stamp order without a "not monotonic" warning (an ns name read as seconds overflowed).
+TEST(Folder, ManyScansReadInStampOrderWithoutWarning) {
+  TempDir d;
+  const Recording rec = makeRecording(1200, 24000, 0);  // 120 s, as walkway-slab
+  writeFolder(d / "rec", rec);
+  const Recording back = readRecording(d / "rec");
+  ASSERT_EQ(back.scans.size(), rec.scans.size());
+  for (std::size_t i = 1; i < back.scans.size(); ++i) EXPECT_LT(back.scans[i - 1].stamp, back.scans[i].stamp);
+  EXPECT_TRUE(back.report.warnings.empty()) << allWarnings(back.report);
+}
+
 TEST(Folder, PngKeepsSixteenBitAndOtherLayouts) {
   TempDir d;
   Recording rec = makeRecording(2, 2, 0);
