@@ -138,7 +138,8 @@ bool parseStampSeconds(std::string_view s, TimeNs* out) {
   // Exponents and other forms: through double (sub-microsecond precision lost for epochs).
   double d = 0;
   const auto r = std::from_chars(s.data(), s.data() + s.size(), d);
-  if (r.ec != std::errc() || r.ptr != s.data() + s.size() || !std::isfinite(d)) return false;
+  // A stamp beyond the range of int64 ns (about +-292 years) is not a stamp (and would overflow).
+  if (r.ec != std::errc() || r.ptr != s.data() + s.size() || !std::isfinite(d) || std::abs(d) > 9.2e9) return false;
   *out = fromSeconds(d);
   return true;
 }

@@ -268,6 +268,8 @@ TEST(Detail, StampText) {
   EXPECT_EQ(t, 1500 * kNsPerSecond);
   EXPECT_FALSE(detail::parseStampSeconds("abc", &t));
   EXPECT_FALSE(detail::parseStampSeconds("", &t));
+  EXPECT_FALSE(detail::parseStampSeconds("1700000000000000000", &t));  // ns, not seconds: out of range
+  EXPECT_FALSE(detail::parseStampSeconds("1e300", &t));
 }
 
 TEST(PointCloud, Summary) {
