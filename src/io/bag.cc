@@ -8,7 +8,9 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <map>
@@ -318,12 +320,150 @@ LidarScan decodeCloud2(const sensor_msgs::PointCloud2& m, const std::string& sou
   return all;
 }
 
+/// librosbag trusts a bag's record lengths and offsets: a corrupt length makes it allocate up to
+/// 4 GiB (and read past the record) before it notices. This walks the records of a format-2.0 bag
+/// (rosbag's format page: wiki.ros.org/Bags/Format/2.0), and those inside uncompressed chunks,
+/// checking every length and offset against the file first; it reads only record headers.
+class BagStructureCheck {
+ public:
+  explicit BagStructureCheck(const std::string& path) : path_(path), f_(path, std::ios::binary) {}
+
+  void run() {
+    if (!f_) return;  // librosbag reports a missing or unreadable file
+    f_.seekg(0, std::ios::end);
+    size_ = static_cast<std::uint64_t>(f_.tellg());
+    static const std::string kMagic = "#ROSBAG V";
+    const std::string head = readAt(0, std::min<std::uint64_t>(size_, 13));
+    if (head.compare(0, kMagic.size(), kMagic) != 0) return;  // librosbag: "not a bag"
+    if (head != "#ROSBAG V2.0\n")
+      throw std::runtime_error(path_ + ": ROS bag format '" + head.substr(0, head.find('\n')) +
+                               "' is not supported (2.0 only)");
+    // The first record is the bag header; index_pos 0 means the bag was never closed, which
+    // librosbag reports itself (BagUnindexedException) without reading further.
+    std::map<std::string, std::string> fields;
+    std::uint32_t data_len = 0;
+    record(13, size_, &fields, &data_len);
+    if (op(fields, 13) != 0x03) throw corrupt(13, "the first record is not the bag header");
+    const std::uint64_t index_pos = u64(fields, "index_pos", 13);
+    if (index_pos == 0) return;
+    if (index_pos >= size_)
+      throw std::runtime_error(path_ + ": bag is truncated: its index starts at byte " + std::to_string(index_pos) +
+                               " of a " + std::to_string(size_) + "-byte file");
+    std::set<std::uint64_t> starts;
+    std::vector<std::pair<std::uint64_t, std::uint64_t>> chunk_refs;  // (chunk_pos, where named)
+    for (std::uint64_t pos = 13; pos < size_;) {
+      starts.insert(pos);
+      const std::uint64_t data_pos = record(pos, size_, &fields, &data_len);
+      const int code = op(fields, pos);
+      if (code == 0x05) chunk(pos, fields, data_pos, data_len);
+      if (code == 0x06) chunk_refs.emplace_back(u64(fields, "chunk_pos", pos), pos);
+      pos = data_pos + data_len;
+    }
+    if (!starts.count(index_pos))
+      throw corrupt(13, "index_pos " + std::to_string(index_pos) + " is not the start of a record");
+    for (const auto& [chunk_pos, at] : chunk_refs)
+      if (!starts.count(chunk_pos))
+        throw corrupt(at, "chunk_pos " + std::to_string(chunk_pos) + " is not the start of a record");
+  }
+
+ private:
+  std::runtime_error corrupt(std::uint64_t at, const std::string& why) const {
+    return std::runtime_error(path_ + ": bag is truncated or corrupt at byte " + std::to_string(at) + ": " + why);
+  }
+  std::string readAt(std::uint64_t at, std::uint64_t n) {
+    std::string b(static_cast<std::size_t>(n), '\0');
+    f_.clear();
+    f_.seekg(static_cast<std::streamoff>(at));
+    f_.read(b.data(), static_cast<std::streamsize>(n));
+    if (static_cast<std::uint64_t>(f_.gcount()) != n) throw corrupt(at, "read error");
+    return b;
+  }
+  std::uint32_t u32At(std::uint64_t at) {
+    const std::string b = readAt(at, 4);
+    std::uint32_t v = 0;
+    std::memcpy(&v, b.data(), 4);  // little endian, as the format and this host
+    return v;
+  }
+  /// Reads the record at pos, which must end by `end`: its header fields and data length;
+  /// returns where its data starts.
+  std::uint64_t record(std::uint64_t pos, std::uint64_t end, std::map<std::string, std::string>* fields,
+                       std::uint32_t* data_len) {
+    if (end - pos < 4) throw corrupt(pos, "record length cut off");
+    const std::uint32_t header_len = u32At(pos);
+    if (header_len > end - pos - 4)
+      throw corrupt(pos, "record header of " + std::to_string(header_len) + " bytes runs past its end");
+    const std::string header = readAt(pos + 4, header_len);
+    fields->clear();
+    for (std::size_t i = 0; i < header.size();) {
+      if (header.size() - i < 4) throw corrupt(pos, "header field length cut off");
+      std::uint32_t len = 0;
+      std::memcpy(&len, header.data() + i, 4);
+      i += 4;
+      if (len > header.size() - i) throw corrupt(pos, "header field of " + std::to_string(len) + " bytes runs past the header");
+      const std::string field = header.substr(i, len);
+      const auto eq = field.find('=');
+      if (eq == std::string::npos) throw corrupt(pos, "header field without '='");
+      (*fields)[field.substr(0, eq)] = field.substr(eq + 1);
+      i += len;
+    }
+    const std::uint64_t len_pos = pos + 4 + header_len;
+    if (end - len_pos < 4) throw corrupt(pos, "record data length cut off");
+    *data_len = u32At(len_pos);
+    if (*data_len > end - len_pos - 4)
+      throw corrupt(pos, "record data of " + std::to_string(*data_len) + " bytes runs past its end");
+    return len_pos + 4;
+  }
+  int op(const std::map<std::string, std::string>& fields, std::uint64_t at) const {
+    const auto it = fields.find("op");
+    if (it == fields.end() || it->second.size() != 1) throw corrupt(at, "record without a one-byte 'op' field");
+    return static_cast<unsigned char>(it->second[0]);
+  }
+  std::uint64_t u64(const std::map<std::string, std::string>& fields, const char* name, std::uint64_t at) const {
+    const auto it = fields.find(name);
+    if (it == fields.end() || it->second.size() != 8)
+      throw corrupt(at, std::string("record without an 8-byte '") + name + "' field");
+    std::uint64_t v = 0;
+    std::memcpy(&v, it->second.data(), 8);
+    return v;
+  }
+  /// A chunk: librosbag allocates its stated uncompressed size; an uncompressed chunk's message
+  /// and connection records are walked like the top level.
+  void chunk(std::uint64_t pos, const std::map<std::string, std::string>& fields, std::uint64_t data_pos,
+             std::uint32_t data_len) {
+    const auto c = fields.find("compression");
+    const auto sz = fields.find("size");
+    if (c == fields.end() || sz == fields.end() || sz->second.size() != 4)
+      throw corrupt(pos, "chunk without 'compression' and a 4-byte 'size'");
+    std::uint32_t size = 0;
+    std::memcpy(&size, sz->second.data(), 4);
+    constexpr std::uint32_t kMaxChunk = 1u << 30;  // rosbag writes 768 KiB chunks
+    if (size > kMaxChunk) throw corrupt(pos, "chunk of " + std::to_string(size) + " bytes (more than 1 GiB)");
+    if (c->second != "none") return;
+    if (size != data_len)
+      throw corrupt(pos, "uncompressed chunk states " + std::to_string(size) + " bytes but holds " +
+                             std::to_string(data_len));
+    std::map<std::string, std::string> inner;
+    std::uint32_t inner_len = 0;
+    const std::uint64_t end = data_pos + data_len;
+    for (std::uint64_t p = data_pos; p < end;) {
+      const std::uint64_t d = record(p, end, &inner, &inner_len);
+      op(inner, p);
+      p = d + inner_len;
+    }
+  }
+
+  std::string path_;
+  std::ifstream f_;
+  std::uint64_t size_ = 0;
+};
+
 }  // namespace
 
 ReadReport streamBag(const std::string& path, const RecordingHandlers& handlers,
                      const ReadOptions& options, TimeNs reorder_window) {
   ReadReport report;
   Reporter rep(&report);
+  BagStructureCheck(path).run();
   rosbag::Bag bag;
   try {
     bag.open(path, rosbag::bagmode::Read);
@@ -365,8 +505,11 @@ ReadReport streamBag(const std::string& path, const RecordingHandlers& handlers,
     }
     require(image_topic, {"sensor_msgs/Image", "sensor_msgs/CompressedImage"});
   }
-  std::vector<std::string> topics = {o.topics.lidar, o.topics.imu};
-  if (o.read_images) topics.push_back(image_topic);
+  // A kind without a handler is not read (the keyframe and fusion passes want only the images).
+  std::vector<std::string> topics;
+  if (handlers.on_scan) topics.push_back(o.topics.lidar);
+  if (handlers.on_imu) topics.push_back(o.topics.imu);
+  if (o.read_images && handlers.on_image) topics.push_back(image_topic);
   const bool compressed = o.read_images && types[image_topic] == "sensor_msgs/CompressedImage";
 
   StampOrderer scans(o.topics.lidar, reorder_window, &report.skipped_scans, &rep);

@@ -248,8 +248,8 @@ ReadReport streamFolder(const std::string& dir, const RecordingHandlers& handler
     return v;
   };
 
-  // LiDAR: one PCD per scan, named by the stamp in ns.
-  for (const auto& e : sortedEntries(lidar_dir, true)) {
+  // LiDAR: one PCD per scan, named by the stamp in ns. A kind without a handler is not read.
+  for (const auto& e : handlers.on_scan ? sortedEntries(lidar_dir, true) : std::vector<fs::path>{}) {
     const std::string file = e.string();
     if (extensionOf(file) != "pcd") continue;
     TimeNs stamp = 0;
@@ -276,7 +276,7 @@ ReadReport streamFolder(const std::string& dir, const RecordingHandlers& handler
   }
 
   // IMU: columns found by name, so column order and extra columns do not matter.
-  {
+  if (handlers.on_imu) {
     std::ifstream f(imu_csv);
     std::string line;
     if (!std::getline(f, line)) throw std::runtime_error(imu_csv + ": empty (no header row)");
@@ -321,7 +321,9 @@ ReadReport streamFolder(const std::string& dir, const RecordingHandlers& handler
       const bool have_ns = c_stamp_ns >= 0 && c_stamp_ns < static_cast<int>(v.size()) &&
                            parseIntName(v[c_stamp_ns], &ns);
       if (have_s && have_ns) {
-        if (std::llabs(t - ns) < 1000) s.t = ns;                                // both whole
+        TimeNs diff = 0;  // t - ns, refused when it overflows (far apart: not "both whole")
+        const bool both_whole = !__builtin_sub_overflow(t, ns, &diff) && diff > -1000 && diff < 1000;
+        if (both_whole) s.t = ns;
         else if (t % kNsPerSecond == 0 && ns >= 0 && ns < kNsPerSecond) s.t = t + ns;  // sec + nsec
         else if (ns >= kNsPerSecond) s.t = ns;
         else s.t = t;
@@ -352,7 +354,7 @@ ReadReport streamFolder(const std::string& dir, const RecordingHandlers& handler
   }
 
   // Images: <seconds with 6 decimals>.jpg|png (stamp precision 1 us).
-  if (options.read_images) {
+  if (options.read_images && handlers.on_image) {
     for (const auto& e : sortedEntries(images_dir, false)) {
       const std::string file = e.string();
       const std::string ext = extensionOf(file);

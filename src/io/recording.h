@@ -74,6 +74,7 @@ std::unique_ptr<RecordingWriter> openFolderWriter(const std::string& dir, const 
 /// Returns the report; bad items are skipped and counted, never fatal unless the whole source is bad.
 /// Bags are reordered within a 2 s window of header stamps; an item later than that is dropped
 /// and counted (readRecording sorts without a window). Kinds are interleaved roughly by time.
+/// A kind whose handler is empty is not read at all (its counts in the report stay 0).
 struct RecordingHandlers {
   std::function<void(const LidarScan&)> on_scan;
   std::function<void(const ImuSample&)> on_imu;

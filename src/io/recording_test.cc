@@ -7,6 +7,7 @@
 #include <sensor_msgs/PointCloud2.h>
 
 #include <fstream>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 
 #include "io/inspect.h"
@@ -437,6 +438,24 @@ TEST(Folder, ManyScansReadInStampOrderWithoutWarning) {
   EXPECT_TRUE(back.report.warnings.empty()) << allWarnings(back.report);
 }
 
+// The keyframe and fusion passes want only the images: the other kinds are not read at all.
+TEST(Recording, KindWithoutHandlerIsNotRead) {
+  TempDir d;
+  const Recording rec = makeRecording(5, 40, 2);
+  writeFolder(d / "rec", rec);
+  writeBag(d / "rec.bag", rec);
+  for (const std::string path : {d / "rec", d / "rec.bag"}) {
+    std::size_t images = 0;
+    RecordingHandlers h;
+    h.on_image = [&](const ImageFrame&) { ++images; };
+    const ReadReport r = streamRecording(path, h);
+    EXPECT_EQ(images, 2u) << path;
+    EXPECT_EQ(r.images, 2u) << path;
+    EXPECT_EQ(r.scans, 0u) << path;
+    EXPECT_EQ(r.imu_samples, 0u) << path;
+  }
+}
+
 TEST(Folder, PngKeepsSixteenBitAndOtherLayouts) {
   TempDir d;
   Recording rec = makeRecording(2, 2, 0);
@@ -528,6 +547,25 @@ TEST(Folder, ImuCsvSecNsecVariantAndG) {
   EXPECT_EQ(r.imu[0].t, 1700000000LL * kNsPerSecond + 5000);
   EXPECT_DOUBLE_EQ(r.imu[0].acc.z(), 9.80665);
   EXPECT_TRUE(r.imu[0].orientation.isApprox(Quat::Identity()));
+}
+
+// Found by fuzz/imu_csv_fuzz: an 11-digit stamp in seconds overflowed int64 ns (UB), and a
+// stamp / stamp_nanoseconds pair far apart overflowed their difference.
+TEST(Folder, ImuCsvStampsBeyondInt64AreSkippedNotOverflowed) {
+  TempDir d;
+  fs::create_directories(d / "rec/lidar");
+  std::ofstream(d / "rec/imu.csv")
+      << "stamp,stamp_nanoseconds,angular_velocity_x,angular_velocity_y,angular_velocity_z,"
+         "linear_acceleration_x,linear_acceleration_y,linear_acceleration_z\n"
+         "17000000005,,0.1,0.2,0.3,0,0,1\n"
+         "-9000000000,9223372036854775807,0.1,0.2,0.3,0,0,1\n";
+  ReadOptions ro;
+  ro.read_images = false;
+  const Recording r = readRecording(d / "rec", ro);
+  EXPECT_EQ(r.report.skipped_imu, 1u);
+  EXPECT_TRUE(hasWarning(r.report, "imu.csv:2: malformed row")) << allWarnings(r.report);
+  ASSERT_EQ(r.imu.size(), 1u);
+  EXPECT_EQ(r.imu[0].t, std::numeric_limits<TimeNs>::max());  // the whole-ns column wins
 }
 
 TEST(Inspect, BagAndFolder) {
