@@ -8,6 +8,8 @@ PACKAGES=(
   libtorch-dev libceres-dev libyaml-cpp-dev libcli11-dev libspdlog-dev libfmt-dev
   nlohmann-json3-dev libtbb-dev librosbag-dev librosbag-storage-dev libroscpp-core-dev libsensor-msgs-dev libstd-msgs-dev
   libgtest-dev libgmock-dev libbenchmark-dev libqhull-dev python3
+  libjs-three libdxflib-dev  # report viewer (three.js inlined at build time), crack-map DXF
+  chromium python3-ezdxf snakemake  # tests: report in headless Chromium, DXF cross-check, campaign workflow
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

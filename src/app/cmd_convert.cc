@@ -1,12 +1,17 @@
-// `crackscan convert`: recordings (bag <-> folder, bag -> bag) and point clouds (pcd <-> ply), src/io.
+// `crackscan convert`: recordings (bag <-> folder, bag -> bag) and point clouds (pcd, ply, las), src/io.
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <memory>
 
 #include "app/commands.h"
 #include "app/topic_args.h"
+#include "core/output_frame.h"
 #include "core/progress.h"
+#include "io/las.h"
 #include "io/pcd.h"
 #include "io/ply.h"
 
@@ -20,7 +25,53 @@ std::string ext(const std::string& p) {
   for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return e;
 }
-bool isCloudFile(const std::string& p) { return ext(p) == ".pcd" || ext(p) == ".ply"; }
+bool isCloudFile(const std::string& p) { return ext(p) == ".pcd" || ext(p) == ".ply" || ext(p) == ".las"; }
+
+/// Clouds: .las through io/las.h (exported in --frame, classes from a fused cloud's labels), else readCloud.
+void convertCloud(const std::string& in, const std::string& out, bool ascii, const std::string& frame) {
+  if (!frame.empty() && ext(out) != ".las") throw std::invalid_argument("convert: --frame applies to .las output only");
+  io::PointCloud c;
+  if (ext(in) == ".las") {
+    const io::LasCloud las = io::readLas(in);
+    // A LAS in another frame than world (crackscan's statement, VLR "crackscan" 1) or without a
+    // statement: its coordinates cannot be restated as world, nor moved into a --frame.
+    std::string frame_name = "?", units = "file units";
+    for (const auto& v : las.vlrs)
+      if (v.user_id == "crackscan" && v.record_id == 1) {
+        const auto j = nlohmann::json::parse(v.data, nullptr, false);
+        if (j.is_object()) frame_name = j.value("name", "?"), units = j.value("units", "?");
+      }
+    const bool world = frame_name == "world" && units == "m";
+    if (ext(out) == ".las" && !world)
+      throw std::invalid_argument("convert: " + in + " is in frame '" + frame_name + "' [" + units +
+                                  "], not world [m]; convert the run's cloud.ply instead");
+    if (!world)
+      spdlog::warn("{}: coordinates stay in frame '{}' [{}] (not world); {} has no frame statement", in, frame_name,
+                   units, out);
+    // PCD/PLY positions are float32: survey-sized coordinates would lose far more than the LAS grid.
+    double lost = 0;
+    for (const auto& p : las.xyz) lost = std::max(lost, (p - p.cast<float>().cast<double>()).cwiseAbs().maxCoeff());
+    if (ext(out) != ".las" && lost > las.header.scale.maxCoeff())
+      throw std::invalid_argument(fmt::format("convert: {} -> {}: float32 positions would be off by up to {:g} {} "
+                                              "(LAS grid {:g}); keep the LAS, or convert the run's cloud.ply",
+                                              in, out, lost, units, las.header.scale.maxCoeff()));
+    c = las.cloud;
+  } else {
+    c = io::readCloud(in);
+  }
+  if (ext(out) == ".las") {
+    RunFrames f;
+    if (!frame.empty()) f.exports = loadOutputFrame(frame);
+    const io::LasExport e = io::lasExport(c, f);
+    const io::LasWriteResult r = io::writeLas(out, e.cloud, e.options);
+    if (r.skipped_non_finite) spdlog::warn("{}: {} non-finite points left out", out, r.skipped_non_finite);
+  } else if (ext(out) == ".pcd") {
+    io::writePcd(out, c, ascii ? io::PcdFormat::kAscii : io::PcdFormat::kBinary);
+  } else {
+    io::writePly(out, c, ascii ? io::PlyFormat::kAscii : io::PlyFormat::kBinaryLittleEndian);
+  }
+  spdlog::info("wrote {} ({} points, {} fields)", out, c.size(), c.fields.size());
+}
 
 void logReport(const io::ReadReport& r) {
   for (const auto& w : r.warnings) spdlog::warn("{}", w);
@@ -37,7 +88,7 @@ io::WriteOptions::LidarLayout parseLayout(const std::string& s) {
 }
 
 struct ConvertArgs {
-  std::string in, out, layout = "hesai", image_format = "jpg", image_encoding;
+  std::string in, out, layout = "hesai", image_format = "jpg", image_encoding, frame;
   bool compress = false, ascii = false;
   int jpeg_quality = 95;
   TopicArgs args;
@@ -48,10 +99,10 @@ struct ConvertArgs {
 void addConvertCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "convert",
-      "Convert recordings (bag -> folder, folder -> bag, bag -> bag) or point clouds (pcd <-> ply)");
+      "Convert recordings (bag -> folder, folder -> bag, bag -> bag) or point clouds (pcd, ply, las)");
   auto a = std::make_shared<ConvertArgs>();
-  cmd->add_option("--in", a->in, "input: .bag, extractor folder, .pcd or .ply")->required();
-  cmd->add_option("--out", a->out, "output: .bag, folder (no extension), .pcd or .ply")->required();
+  cmd->add_option("--in", a->in, "input: .bag, extractor folder, .pcd, .ply or .las")->required();
+  cmd->add_option("--out", a->out, "output: .bag, folder (no extension), .pcd, .ply or .las")->required();
   addTopicOptions(cmd, &a->args);
   cmd->add_option("--lidar-layout", a->layout, "PointCloud2/PCD point layout written: hesai, velodyne, ouster")
       ->capture_default_str();
@@ -61,18 +112,17 @@ void addConvertCommand(CLI::App& app) {
   cmd->add_flag("--compress", a->compress, "write sensor_msgs/CompressedImage on <image-topic>/compressed");
   cmd->add_option("--jpeg-quality", a->jpeg_quality, "0-100")->capture_default_str()->check(CLI::Range(0, 100));
   cmd->add_flag("--ascii", a->ascii, "point clouds: write ascii PCD/PLY instead of binary");
+  cmd->add_option("--frame", a->frame, ".las output: frame YAML of the coordinates (docs/frames.md)")
+      ->check(CLI::ExistingFile);
   cmd->footer("Examples:\n  crackscan convert --in run.bag --out extracted\n"
               "  crackscan convert --in extracted --out run.bag --compress\n"
-              "  crackscan convert --in map.pcd --out map.ply");
+              "  crackscan convert --in map.pcd --out map.ply\n  crackscan convert --in cloud.ply --out cloud.las");
   cmd->callback([a] {
     if (isCloudFile(a->in) || isCloudFile(a->out)) {
       if (!isCloudFile(a->in) || !isCloudFile(a->out))
-        throw std::invalid_argument("convert: point clouds convert only to .pcd or .ply (got " + a->in + " -> " + a->out + ")");
-      const io::PointCloud c = io::readCloud(a->in);
-      if (ext(a->out) == ".pcd") io::writePcd(a->out, c, a->ascii ? io::PcdFormat::kAscii : io::PcdFormat::kBinary);
-      else io::writePly(a->out, c, a->ascii ? io::PlyFormat::kAscii : io::PlyFormat::kBinaryLittleEndian);
-      spdlog::info("wrote {} ({} points, {} fields)", a->out, c.size(), c.fields.size());
-      return;
+        throw std::invalid_argument("convert: point clouds convert only to .pcd, .ply or .las (got " + a->in + " -> " +
+                                    a->out + ")");
+      return convertCloud(a->in, a->out, a->ascii, a->frame);
     }
     io::WriteOptions wo;
     wo.topics = a->args.topics;

@@ -2,6 +2,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <filesystem>
 #include <iostream>
 #include <memory>
 
@@ -71,6 +72,11 @@ void inspectRecordingCmd(const std::string& path, const TopicArgs& args, bool js
 }
 
 void inspectCloudCmd(const std::string& path, bool json) {
+  if (std::filesystem::path(path).extension() == ".las") {
+    const io::LasInfo info = io::inspectLas(path);
+    std::cout << (json ? io::lasInfoJson(info).dump(2) + "\n" : io::lasInfoText(info));
+    return;
+  }
   const io::CloudSummary c = io::summarizeCloud(io::readCloud(path));
   nlohmann::json j;
   j["path"] = path;
@@ -107,7 +113,8 @@ void addInspectCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "inspect",
       "Summarise a recording (ROS1 bag or extractor folder: topics, counts, time range, rates, point "
-      "fields, skipped items) or a point cloud (.pcd/.ply: points, fields, bounds)");
+      "fields, skipped items) or a point cloud (.pcd/.ply: points, fields, bounds; .las: also header, records, "
+      "classes, frame)");
   struct InspectArgs {
     std::string recording, cloud;
     bool json = false;
@@ -115,12 +122,12 @@ void addInspectCommand(CLI::App& app) {
   };
   auto a = std::make_shared<InspectArgs>();
   auto* rec = cmd->add_option("--recording", a->recording, "ROS1 .bag file or extractor folder");
-  auto* cl = cmd->add_option("--cloud", a->cloud, ".pcd or .ply file")->check(CLI::ExistingFile);
+  auto* cl = cmd->add_option("--cloud", a->cloud, ".pcd, .ply or .las file")->check(CLI::ExistingFile);
   rec->excludes(cl);
   cmd->add_flag("--json", a->json, "machine-readable JSON on stdout");
   addTopicOptions(cmd, &a->topics);
   cmd->footer("Examples:\n  crackscan inspect --recording run.bag\n  crackscan inspect --recording extracted/ --json\n"
-              "  crackscan inspect --cloud map.ply");
+              "  crackscan inspect --cloud map.ply\n  crackscan inspect --cloud run/cloud.las");
   cmd->callback([a] {
     if (!a->cloud.empty()) return inspectCloudCmd(a->cloud, a->json);
     if (a->recording.empty()) throw CLI::RequiredError("--recording or --cloud");

@@ -22,7 +22,7 @@ namespace {
 namespace fs = std::filesystem;
 
 struct RunArgs {
-  std::string recording, calib, out, gt, sam_checkpoint, from, to, config, trajectory, gt_masks;
+  std::string recording, calib, out, gt, sam_checkpoint, from, to, config, trajectory, gt_masks, frame;
   double downscale = 0;
   bool print_config = false, markdown = false, json = false;
 };
@@ -44,15 +44,16 @@ void printRun(const pipeline::RunResult& r, const std::string& out, const std::s
   if (!json && !r.cracks_json.empty()) std::cout << "\n" << pipeline::tablesText(out, gt);
 }
 
-/// What `run` and `demo` both hand to the pipeline (--recording, --calib, --out, --gt, --config).
+/// What `run` and `demo` both hand to the pipeline (--recording, --calib, --out, --gt, --config, --frame).
 pipeline::RunInputs runInputs(const std::string& recording, const std::string& calib, const std::string& out,
-                              const std::string& gt, const std::string& config) {
+                              const std::string& gt, const std::string& config, const std::string& frame = "") {
   pipeline::RunInputs in;
   in.recording = recording;
   in.calibration = calib;
   in.out_dir = out;
   in.gt_dir = gt;
   in.config_file = config;
+  in.frame_file = frame;
   return in;
 }
 
@@ -68,7 +69,7 @@ void runCommand(const RunArgs& a) {
   }
   if (a.out.empty()) throw CLI::ValidationError("run", "--out is required");
   if (a.calib.empty()) throw CLI::ValidationError("run", "--calib is required");
-  pipeline::RunInputs in = runInputs(a.recording, a.calib, a.out, a.gt, a.config);
+  pipeline::RunInputs in = runInputs(a.recording, a.calib, a.out, a.gt, a.config, a.frame);
   in.trajectory = a.trajectory;
   if (!a.from.empty()) in.from = pipeline::stageFromString(a.from);
   if (!a.to.empty()) in.to = pipeline::stageFromString(a.to);
@@ -124,6 +125,7 @@ void addRunCommand(CLI::App& app) {
   cmd->add_option("--to", a->to, "stop after this stage");
   cmd->add_option("--config", a->config, "pipeline options YAML (see --print-config)")->check(CLI::ExistingFile);
   cmd->add_option("--trajectory", a->trajectory, "TUM T_world_imu trajectory: skip the odometry")->check(CLI::ExistingFile);
+  cmd->add_option("--frame", a->frame, "frame YAML of cloud.las, cracks.geojson (docs/frames.md)")->check(CLI::ExistingFile);
   cmd->add_option("--downscale", a->downscale, "segmentation.downscale: run the network at 1/F resolution");
   cmd->add_option("--masks", a->gt_masks, "segmentation.masks_dir: use these crack maps instead of the model")
       ->check(CLI::ExistingDirectory);

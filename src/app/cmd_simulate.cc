@@ -11,6 +11,7 @@
 #include "app/commands.h"
 #include "core/atomic_file.h"
 #include "core/progress.h"
+#include "sim/epoch.h"
 #include "sim/random_scene.h"
 #include "sim/scene_spec.h"
 #include "sim/scene_writer.h"
@@ -51,16 +52,17 @@ struct SimArgs {
   std::string scene_file, preset, out;
   std::uint64_t seed = 1;
   std::optional<std::uint64_t> random_seed;
+  std::optional<int> epoch;
   bool full = false;
   std::string format = "bag";
   double duration = 0, image_scale = 0, camera_rate = 0;
   bool json = false, compressed = false, no_masks = false, no_images = false, coverage_masks = false;
 };
 
-sim::SimulationSummary run(const sim::SceneSpec& spec, const SimArgs& a) {
+sim::SimulationSummary run(const sim::SceneSpec& spec, const SimArgs& a, std::uint64_t sensor_seed) {
   sim::SimulateOptions o;
   o.out_dir = a.out;
-  o.seed = a.seed;
+  o.seed = sensor_seed;
   o.format = a.format == "folder" ? sim::SimulateOptions::Format::kFolder : sim::SimulateOptions::Format::kBag;
   o.compress_images = a.compressed;
   o.duration_s = a.duration;
@@ -77,6 +79,28 @@ sim::SimulationSummary run(const sim::SceneSpec& spec, const SimArgs& a) {
   return s;
 }
 
+/// With --epoch K: the scene at epoch K (sim/epoch.h), its recording, change.json (the truth of
+/// the change since epoch 0) and epoch.yaml (the scene at epoch K, where a file can hold it).
+sim::SimulationSummary runScene(const sim::SceneSpec& base, const SimArgs& a) {
+  if (!a.epoch) return run(base, a, a.seed);
+  std::vector<sim::EpochSpec> applied;
+  const sim::SceneSpec at = sim::sceneAtEpoch(base, *a.epoch, a.seed, {}, &applied);
+  if (!a.json) spdlog::info("epoch {}: {} epoch change(s) applied, sensor seed {}", *a.epoch, applied.size(),
+                            sim::epochSensorSeed(a.seed, *a.epoch));
+  auto s = run(at, a, sim::epochSensorSeed(a.seed, *a.epoch));
+  const auto out = std::filesystem::path(a.out);
+  writeFileAtomically((out / "change.json").string(),
+                      sim::changeTruthJson(base, at, *a.epoch, a.seed, applied).dump(1) + "\n");
+  s.files.push_back((out / "change.json").string());
+  try {
+    sim::saveSceneSpec(at, (out / "epoch.yaml").string());
+    s.files.push_back((out / "epoch.yaml").string());
+  } catch (const std::exception& e) {
+    spdlog::warn("epoch.yaml not written: {}", e.what());
+  }
+  return s;
+}
+
 }  // namespace
 
 void addSimulateCommand(CLI::App& app) {
@@ -90,6 +114,10 @@ void addSimulateCommand(CLI::App& app) {
   scene->excludes(preset);
   random->excludes(scene);
   random->excludes(preset);
+  cmd->add_option("--epoch", a.epoch,
+                  "simulate epoch K of the scene: its changes applied (growth, new cracks; docs/scene-format.md), "
+                  "another path, light and sensor noise; writes change.json")
+      ->check(CLI::Range(0, 1000));
   cmd->add_flag("--full", a.full, "with --random: full recording (5 Hz, full resolution, longer path), not reduced");
   cmd->add_option("--out", a.out, "output directory (default with --random: random-SEED)");
   cmd->add_option("--seed", a.seed, "sensor-noise seed")->capture_default_str();
@@ -113,7 +141,7 @@ void addSimulateCommand(CLI::App& app) {
       ro.reduced = !a.full;
       const sim::SceneSpec spec = sim::randomScene(*a.random_seed, ro);
       if (a.out.empty()) a.out = "random-" + std::to_string(*a.random_seed);
-      const auto summary = run(spec, a);
+      const auto summary = runScene(spec, a);
       // A generated scene has no file to copy: write the one that reproduces it.
       sim::saveSceneSpec(spec, (std::filesystem::path(a.out) / "scene.yaml").string());
       printSummary(summary, a.json, a.out);
@@ -123,7 +151,7 @@ void addSimulateCommand(CLI::App& app) {
       throw CLI::ValidationError("simulate", "give --scene FILE, --preset NAME or --random SEED");
     if (a.out.empty()) throw CLI::ValidationError("--out", "required (output directory)");
     const sim::SceneSpec spec = a.scene_file.empty() ? sim::presetScene(a.preset) : sim::loadSceneSpec(a.scene_file);
-    printSummary(run(spec, a), a.json, a.out);
+    printSummary(runScene(spec, a), a.json, a.out);
   });
 }
 

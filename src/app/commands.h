@@ -37,7 +37,10 @@ CLI::App* evalCommand(CLI::App& app);
 void addCleanCommand(CLI::App& app);       // cmd_clean.cc (cloud)
 void addEvalCloudCommand(CLI::App& app);   // cmd_eval_cloud.cc (cloud): eval cloud
 void addEvalTrajectoryCommand(CLI::App& app);  // cmd_eval_trajectory.cc (lio): eval trajectory
+void addEvalCrackMapCommand(CLI::App& app);   // cmd_eval_crackmap.cc (measure): eval crackmap
 void addBenchCommand(CLI::App& app);       // cmd_bench.cc (bench_scenes): bench scenes
+void addCompareCommand(CLI::App& app);     // cmd_compare.cc (monitor): compare, eval compare
+void addCampaignCommand(CLI::App& app);    // cmd_campaign.cc (campaign): campaign, campaign member|index
 /// Add `lidar-camera` (cmd_calib_lidar_camera.cc) and `intrinsics` (cmd_calib_intrinsics.cc)
 /// under the existing `calib` command.
 void addCalibLidarCameraCommand(CLI::App& calib);

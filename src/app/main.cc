@@ -43,7 +43,10 @@ int main(int argc, char** argv) {
   crackscan::app::addEvalProjectionCommand(app);
   crackscan::app::addCleanCommand(app);
   crackscan::app::addEvalCloudCommand(app);
+  crackscan::app::addEvalCrackMapCommand(app);
   crackscan::app::addBenchCommand(app);
+  crackscan::app::addCampaignCommand(app);
+  crackscan::app::addCompareCommand(app);
 
   for (int i = 0; i < argc; ++i) {
     std::string a = argv[i];

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "bench_scenes/results.h"
+#include "core/json_file.h"
 #include "core/calibration.h"
 #include "io/tum.h"
 #include "lio/trajectory_eval.h"
@@ -31,15 +32,7 @@ constexpr double kMeasuredWidthMm = 0.2;  // stations at least this wide count f
 constexpr double kWideCrackMm = 0.3;      // cracks whose max width reaches this must be found
 constexpr double kHairlineMm = 0.2;       // cracks whose max width stays below this are hairlines
 
-json readJson(const fs::path& p) {
-  std::ifstream in(p);
-  if (!in) throw std::runtime_error(p.string() + ": cannot open");
-  try {
-    return json::parse(in);
-  } catch (const std::exception& e) {
-    throw std::runtime_error(p.string() + ": not valid JSON (" + e.what() + ")");
-  }
-}
+json readJson(const fs::path& p) { return readJsonFile(p.string()); }
 
 double median(std::vector<double> v) {
   if (v.empty()) return kNaN;

@@ -1,4 +1,5 @@
 #include "calib/pjlab.h"
+#include "core/json_file.h"
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -11,15 +12,7 @@ namespace crackscan::calib {
 namespace fs = std::filesystem;
 namespace {
 
-nlohmann::json readJson(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot open");
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const std::exception& e) {
-    throw std::runtime_error(path + ": not valid JSON: " + e.what());
-  }
-}
+nlohmann::json readJson(const std::string& path) { return readJsonFile(path); }
 
 /// The "param" object of the single top-level entry.
 const nlohmann::json& param(const nlohmann::json& j, const std::string& path) {

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <stdexcept>
@@ -13,6 +14,17 @@ namespace {
 
 [[noreturn]] void fail(const std::string& path, const std::string& what) {
   throw std::runtime_error(path + ": " + what);
+}
+
+/// The document's top level must be a mapping (operator[] on a scalar or sequence throws).
+void requireMap(const YAML::Node& root, const std::string& path, const std::string& what) {
+  if (!root.IsMap()) fail(path, what + " must be a YAML mapping of fields, not " +
+                                    (root.IsNull() ? "an empty document" : root.IsScalar() ? "a scalar" : "a sequence"));
+}
+
+void requireFinite(const std::vector<double>& v, const std::string& path, const std::string& field) {
+  for (double x : v)
+    if (!std::isfinite(x)) fail(path, "field '" + field + "' has a non-finite value");
 }
 
 YAML::Node need(const YAML::Node& n, const std::string& key, const std::string& path,
@@ -45,6 +57,7 @@ Pose poseFromYaml(const YAML::Node& node, const std::string& path, const std::st
       }
       auto t = node["translation"].as<std::vector<double>>();
       if (r.size() != 9 || t.size() != 3) fail(path, "field '" + field + "' needs a 3x3 rotation and 3 translation values");
+      requireFinite(t, path, field + ".translation");
       for (int i = 0; i < 9; ++i) M(i / 3, i % 3) = r[i];
       for (int i = 0; i < 3; ++i) M(i, 3) = t[i];
     } else {
@@ -53,6 +66,9 @@ Pose poseFromYaml(const YAML::Node& node, const std::string& path, const std::st
   } catch (const YAML::Exception& e) {
     fail(path, "field '" + field + "': " + e.what());
   }
+  if (!M.allFinite()) fail(path, "field '" + field + "' has a non-finite value");
+  if ((M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-6)
+    fail(path, "field '" + field + "' last row must be [0, 0, 0, 1]");
   Mat3 R = M.block<3, 3>(0, 0);
   if (!R.allFinite() || std::abs(R.determinant() - 1.0) > 1e-3 ||
       (R * R.transpose() - Mat3::Identity()).norm() > 1e-3)
@@ -87,16 +103,19 @@ Calibration loadCalibration(const std::string& path) {
   } catch (const YAML::Exception& e) {
     fail(path, std::string("YAML parse error: ") + e.what());
   }
+  requireMap(root, path, "calibration");
   if (root["cam0"]) return loadKalibrCamchain(path, referenceRigCalibration());
   Calibration c;
   try {
     const auto cam = need(root, "camera", path, "");
+    if (!cam.IsMap()) fail(path, "field 'camera' must be a mapping");
     const auto res = need(cam, "resolution", path, "camera.").as<std::vector<int>>();
     if (res.size() != 2) fail(path, "field 'camera.resolution' needs [width, height]");
     c.camera.width = res[0];
     c.camera.height = res[1];
     const auto k = need(cam, "intrinsics", path, "camera.").as<std::vector<double>>();
     if (k.size() != 4) fail(path, "field 'camera.intrinsics' needs [fx, fy, cx, cy]");
+    requireFinite(k, path, "camera.intrinsics");
     c.camera.fx = k[0]; c.camera.fy = k[1]; c.camera.cx = k[2]; c.camera.cy = k[3];
     c.camera.model = distortionModelFromString(
         cam["distortion_model"] ? cam["distortion_model"].as<std::string>() : "radtan");
@@ -108,6 +127,7 @@ Calibration loadCalibration(const std::string& path) {
     c.T_lidar_camera = poseFromYaml(need(root, "T_lidar_camera", path, ""), path, "T_lidar_camera");
     c.T_imu_lidar = poseFromYaml(need(root, "T_imu_lidar", path, ""), path, "T_imu_lidar");
     if (root["camera_time_offset"]) c.camera_time_offset = root["camera_time_offset"].as<double>();
+    requireFinite({c.camera_time_offset}, path, "camera_time_offset");
     if (root["imu_acc_in_g"]) c.imu_acc_in_g = root["imu_acc_in_g"].as<bool>();
   } catch (const YAML::Exception& e) {
     fail(path, std::string("bad value: ") + e.what());
@@ -153,13 +173,16 @@ Calibration loadKalibrCamchain(const std::string& path, const Calibration& base)
   } catch (const YAML::Exception& e) {
     fail(path, std::string("cannot read Kalibr camchain: ") + e.what());
   }
+  requireMap(root, path, "Kalibr camchain");
   Calibration c = base;
   try {
     const auto cam = need(root, "cam0", path, "");
+    if (!cam.IsMap()) fail(path, "field 'cam0' must be a mapping");
     const auto model = cam["camera_model"] ? cam["camera_model"].as<std::string>() : "pinhole";
     if (model != "pinhole") fail(path, "field 'cam0.camera_model' = '" + model + "' not supported (pinhole only)");
     const auto k = need(cam, "intrinsics", path, "cam0.").as<std::vector<double>>();
     if (k.size() != 4) fail(path, "field 'cam0.intrinsics' needs 4 values");
+    requireFinite(k, path, "cam0.intrinsics");
     c.camera.fx = k[0]; c.camera.fy = k[1]; c.camera.cx = k[2]; c.camera.cy = k[3];
     const auto res = need(cam, "resolution", path, "cam0.").as<std::vector<int>>();
     if (res.size() != 2) fail(path, "field 'cam0.resolution' needs 2 values");
@@ -175,10 +198,17 @@ Calibration loadKalibrCamchain(const std::string& path, const Calibration& base)
       c.T_lidar_camera = c.T_imu_lidar.inverse() * T_camera_imu.inverse();
     }
     if (cam["timeshift_cam_imu"]) c.camera_time_offset = cam["timeshift_cam_imu"].as<double>();
+    requireFinite({c.camera_time_offset}, path, "cam0.timeshift_cam_imu");
   } catch (const YAML::Exception& e) {
     fail(path, std::string("bad value: ") + e.what());
+  } catch (const std::invalid_argument& e) {  // distortion model name
+    fail(path, e.what());
   }
-  c.check();
+  try {
+    c.check();
+  } catch (const std::invalid_argument& e) {
+    fail(path, e.what());
+  }
   return c;
 }
 

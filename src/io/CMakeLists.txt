@@ -1,4 +1,4 @@
-# io: file formats (PCD, PLY, TUM), recordings (ROS1 bags via librosbag, extractor folders).
+# io: file formats (PCD, PLY, LAS, TUM), recordings (ROS1 bags via librosbag, extractor folders).
 #
 # Debian's librosbag-storage-dev ships catkin-generated configs that drag in ROS environment
 # logic; rosbag_storage needs only a handful of headers and libraries, so find them directly.
@@ -33,10 +33,10 @@ target_link_libraries(crackscan_rosbag INTERFACE ${CRACKSCAN_ROSBAG_LIBRARIES})
 
 crackscan_add_library(crackscan_io
   SOURCES point_cloud.cc detail.cc pcd.cc ply.cc tum.cc lidar_layout.cc bag.cc folder.cc recording.cc
-          inspect.cc
+          inspect.cc las.cc
   DEPS crackscan_core opencv_core opencv_imgproc opencv_imgcodecs)
 target_link_libraries(crackscan_io PRIVATE crackscan_rosbag)
 
 crackscan_add_test(io_test
-  SOURCES point_cloud_test.cc tum_test.cc recording_test.cc
+  SOURCES point_cloud_test.cc tum_test.cc recording_test.cc las_test.cc
   DEPS crackscan_io opencv_imgcodecs crackscan_rosbag)

@@ -322,7 +322,7 @@ LidarScan decodeCloud2(const sensor_msgs::PointCloud2& m, const std::string& sou
 
 /// librosbag trusts a bag's record lengths and offsets: a corrupt length makes it allocate up to
 /// 4 GiB (and read past the record) before it notices. This walks the records of a format-2.0 bag
-/// (rosbag's format page: wiki.ros.org/Bags/Format/2.0), and those inside uncompressed chunks,
+/// (wiki.ros.org/Bags/Format/2.0), and those inside uncompressed chunks,
 /// checking every length and offset against the file first; it reads only record headers.
 class BagStructureCheck {
  public:
@@ -332,9 +332,9 @@ class BagStructureCheck {
     if (!f_) return;  // librosbag reports a missing or unreadable file
     f_.seekg(0, std::ios::end);
     size_ = static_cast<std::uint64_t>(f_.tellg());
-    static const std::string kMagic = "#ROSBAG V";
+    // librosbag accepts any "#ROS<name> V<major>.<minor>" line; a file without "#ROS" it refuses.
     const std::string head = readAt(0, std::min<std::uint64_t>(size_, 13));
-    if (head.compare(0, kMagic.size(), kMagic) != 0) return;  // librosbag: "not a bag"
+    if (head.compare(0, 4, "#ROS") != 0) return;
     if (head != "#ROSBAG V2.0\n")
       throw std::runtime_error(path_ + ": ROS bag format '" + head.substr(0, head.find('\n')) +
                                "' is not supported (2.0 only)");
@@ -459,11 +459,13 @@ class BagStructureCheck {
 
 }  // namespace
 
+void checkBagStructure(const std::string& path) { BagStructureCheck(path).run(); }
+
 ReadReport streamBag(const std::string& path, const RecordingHandlers& handlers,
                      const ReadOptions& options, TimeNs reorder_window) {
   ReadReport report;
   Reporter rep(&report);
-  BagStructureCheck(path).run();
+  checkBagStructure(path);
   rosbag::Bag bag;
   try {
     bag.open(path, rosbag::bagmode::Read);

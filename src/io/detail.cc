@@ -108,7 +108,7 @@ bool parseStampSeconds(std::string_view s, TimeNs* out) {
   for (; i < s.size() && plain; ++i) {
     const char c = s[i];
     if (c >= '0' && c <= '9') {
-      if (++whole_digits > 11) plain = false;
+      if (++whole_digits > 10) plain = false;
       whole = whole * 10 + (c - '0');
     } else if (c == '.') {
       ++i;
@@ -129,6 +129,8 @@ bool parseStampSeconds(std::string_view s, TimeNs* out) {
       ++frac_digits;
     }
   }
+  // Beyond 9223372035 s the ns value would overflow int64; the double path below refuses it.
+  if (plain && whole > 9'223'372'035LL) plain = false;
   if (plain && (whole_digits > 0 || frac_digits > 0)) {
     for (int k = std::min(frac_digits, 9); k < 9; ++k) frac *= 10;
     const TimeNs v = whole * kNsPerSecond + frac;

@@ -89,4 +89,9 @@ void writePointRows(std::ostream& os, const PointCloud& cloud, const std::vector
 /// Reads a whole file; throws naming the path.
 std::string readFile(const std::string& path);
 
+/// Checks a ROS1 bag's record lengths and offsets against the file before librosbag, which trusts
+/// them, opens it (bag.cc); throws std::runtime_error naming the file and the byte offset. Files
+/// that are not "#ROSBAG V..." and unindexed bags are left to librosbag's own errors.
+void checkBagStructure(const std::string& path);
+
 }  // namespace crackscan::io::detail

@@ -253,9 +253,11 @@ ReadReport streamFolder(const std::string& dir, const RecordingHandlers& handler
     const std::string file = e.string();
     if (extensionOf(file) != "pcd") continue;
     TimeNs stamp = 0;
-    if (!parseIntName(e.stem().string(), &stamp)) {
+    // Negative stamps are refused like in bags (ROS time is unsigned); this also keeps every
+    // stamp difference in the orderers within int64.
+    if (!parseIntName(e.stem().string(), &stamp) || stamp < 0) {
       ++report.skipped_scans;
-      rep.warn("lidar name", file + ": name is not a stamp in ns; skipped");
+      rep.warn("lidar name", file + ": name is not a stamp in ns (>= 0); skipped");
       continue;
     }
     scans.push(stamp, [&, file, stamp] {
@@ -334,6 +336,7 @@ ReadReport streamFolder(const std::string& dir, const RecordingHandlers& handler
       } else {
         ok = false;
       }
+      if (s.t < 0) ok = false;  // as for scans
       for (int i = 0; i < 3 && ok; ++i) ok = num(c_gyro[i], &s.gyro[i]) && num(c_acc[i], &s.acc[i]);
       double q[4] = {0, 0, 0, 1};
       if (ok && c_q[0] >= 0)
@@ -341,7 +344,7 @@ ReadReport streamFolder(const std::string& dir, const RecordingHandlers& handler
       if (!ok) {
         ++report.skipped_imu;
         rep.warn("imu row", where + ": malformed row (stamp, angular_velocity_*, linear_acceleration_*, "
-                                    "orientation_*); skipped");
+                                    "orientation_*; stamps >= 0); skipped");
         continue;
       }
       s.orientation = Quat(q[3], q[0], q[1], q[2]);
@@ -360,9 +363,9 @@ ReadReport streamFolder(const std::string& dir, const RecordingHandlers& handler
       const std::string ext = extensionOf(file);
       if (ext != "jpg" && ext != "jpeg" && ext != "png") continue;
       TimeNs stamp = 0;
-      if (!parseStampSeconds(e.stem().string(), &stamp)) {
+      if (!parseStampSeconds(e.stem().string(), &stamp) || stamp < 0) {
         ++report.skipped_images;
-        rep.warn("image name", file + ": name is not a stamp in seconds; skipped");
+        rep.warn("image name", file + ": name is not a stamp in seconds (>= 0); skipped");
         continue;
       }
       images.push(stamp, [&, file, stamp] {

@@ -5,8 +5,12 @@
 #include <sensor_msgs/PointCloud2.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <sstream>
 
 #include "io/detail.h"
 #include "io/pcd.h"
@@ -23,6 +27,7 @@ std::string rosFieldType(std::uint8_t d) {
 }
 
 void listBag(const std::string& path, const ReadOptions& o, RecordingInfo* info) {
+  detail::checkBagStructure(path);  // librosbag trusts record lengths (bag.cc)
   rosbag::Bag bag;
   try {
     bag.open(path, rosbag::bagmode::Read);
@@ -138,6 +143,163 @@ RecordingInfo inspectRecording(const std::string& path, const ReadOptions& optio
     any = true;
   }
   return info;
+}
+
+std::string lasClassName(int code) {
+  // ASPRS LAS 1.4 R15 table 17; 64-255 are user definable.
+  static const char* const kAsprs[] = {"created, never classified", "unclassified", "ground", "low vegetation",
+                                       "medium vegetation", "high vegetation", "building", "low point (noise)",
+                                       "reserved", "water", "rail", "road surface", "reserved", "wire guard",
+                                       "wire conductor", "transmission tower", "wire connector", "bridge deck",
+                                       "high noise"};
+  if (code == kLasClassCrack) return "crack (crackscan)";
+  if (code == kLasClassConcrete) return "concrete (crackscan)";
+  if (code == kLasClassOther) return "unclassified (crackscan: not seen by a keyframe)";
+  if (code >= 0 && code <= 18) return kAsprs[code];
+  return code >= 64 ? "user definable" : "reserved";
+}
+
+LasInfo inspectLas(const std::string& path) {
+  LasCloud las = readLas(path);
+  LasInfo info;
+  info.path = path;
+  info.file_bytes = fs::file_size(path);
+  info.header = las.header;
+  info.wkt = las.wkt;
+  info.extra_fields = las.extra_fields;
+  const LasHeader& H = las.header;
+  for (const auto& v : las.vlrs)
+    if (v.user_id == "crackscan" && v.record_id == 1) {
+      try {
+        info.frame = nlohmann::json::parse(v.data);
+      } catch (const nlohmann::json::exception& e) {
+        info.warnings.push_back(std::string("VLR 'crackscan' 1 (frame statement) is not valid JSON: ") + e.what());
+      }
+    }
+  info.vlrs = std::move(las.vlrs);
+  for (double c : las.cloud.field("classification")) ++info.classes[static_cast<int>(c)];
+  if (!las.xyz.empty()) {
+    info.has_bounds = true;
+    info.min = info.max = las.xyz[0];
+    for (const auto& p : las.xyz) info.min = info.min.cwiseMin(p), info.max = info.max.cwiseMax(p);
+  }
+  info.fields = summarizeCloud(las.cloud).fields;
+
+  // What another reader would stumble on.
+  auto& w = info.warnings;
+  if (H.version_minor >= 4 && H.point_format >= 6 && !(H.global_encoding & 0x10))
+    w.push_back("point format " + std::to_string(H.point_format) + " without the WKT bit of the global encoding");
+  if (H.point_format >= 6 && info.wkt.empty()) w.push_back("point format 6-10 without an OGC WKT record (LASF_Projection 2112)");
+  if (info.frame.is_null()) w.push_back("no crackscan frame statement (VLR 'crackscan' 1): frame and units unknown");
+  // Header bounds are rounded by some writers; more than one scale step off is a stale header.
+  if (info.has_bounds)
+    for (int a = 0; a < 3; ++a) {
+      const double tol = std::abs(H.scale[a]) + 1e-9 * std::max(std::abs(info.min[a]), std::abs(info.max[a]));
+      if (std::abs(H.min[a] - info.min[a]) > tol || std::abs(H.max[a] - info.max[a]) > tol) {
+        char b[200];
+        std::snprintf(b, sizeof(b), "header bounds of %c [%.6f, %.6f] differ from the points' [%.6f, %.6f]", 'X' + a,
+                      H.min[a], H.max[a], info.min[a], info.max[a]);
+        w.push_back(b);
+      }
+    }
+  return info;
+}
+
+nlohmann::json lasInfoJson(const LasInfo& i) {
+  const LasHeader& H = i.header;
+  auto v3 = [](const Eigen::Vector3d& v) { return nlohmann::json{v.x(), v.y(), v.z()}; };
+  nlohmann::json j;
+  j["path"] = i.path;
+  j["file_bytes"] = i.file_bytes;
+  j["version"] = std::to_string(H.version_major) + "." + std::to_string(H.version_minor);
+  j["point_format"] = H.point_format;
+  j["record_length"] = H.point_record_length;
+  j["points"] = H.points;
+  j["generating_software"] = H.generating_software;
+  j["system_identifier"] = H.system_identifier;
+  j["creation"] = {{"day_of_year", H.creation_day}, {"year", H.creation_year}};
+  j["scale"] = v3(H.scale);
+  j["offset"] = v3(H.offset);
+  j["header_bounds"] = {{"min", v3(H.min)}, {"max", v3(H.max)}};
+  if (i.has_bounds) j["bounds"] = {{"min", v3(i.min)}, {"max", v3(i.max)}};
+  j["frame"] = i.frame;
+  j["wkt"] = i.wkt;
+  j["vlrs"] = nlohmann::json::array();
+  for (const auto& v : i.vlrs)
+    j["vlrs"].push_back(
+        {{"user_id", v.user_id}, {"record_id", v.record_id}, {"description", v.description}, {"bytes", v.data.size()}});
+  j["classes"] = nlohmann::json::array();
+  for (const auto& [code, n] : i.classes)
+    j["classes"].push_back({{"code", code}, {"name", lasClassName(code)}, {"points", n}});
+  j["fields"] = nlohmann::json::array();
+  for (const auto& f : i.fields) {
+    nlohmann::json jf = {{"name", f.name},
+                         {"type", toString(f.type)},
+                         {"extra_bytes", std::count(i.extra_fields.begin(), i.extra_fields.end(), f.name) > 0}};
+    if (f.has_range) jf["min"] = f.min, jf["max"] = f.max;
+    j["fields"].push_back(jf);
+  }
+  j["warnings"] = i.warnings;
+  return j;
+}
+
+std::string lasInfoText(const LasInfo& i) {
+  const LasHeader& H = i.header;
+  std::ostringstream os;
+  char b[512];
+  const std::size_t extra = H.point_record_length - std::min<std::size_t>(H.point_record_length, [&] {
+    switch (H.point_format) {
+      case 0: return 20; case 1: return 28; case 2: return 26; case 3: return 34;
+      case 6: return 30; case 7: return 36; case 8: return 38; default: return 0;
+    }
+  }());
+  std::snprintf(b, sizeof(b), "%s: LAS %d.%d, point format %d (%u bytes a point, %zu extra), %llu points, %llu bytes\n",
+                i.path.c_str(), H.version_major, H.version_minor, H.point_format, unsigned(H.point_record_length), extra,
+                static_cast<unsigned long long>(H.points), static_cast<unsigned long long>(i.file_bytes));
+  os << b;
+  os << "software '" << H.generating_software << "', system '" << H.system_identifier << "', created day "
+     << H.creation_day << " of " << H.creation_year << "\n";
+  const std::string units = i.frame.is_object() ? i.frame.value("units", std::string("?")) : std::string("file units");
+  if (i.frame.is_object()) {
+    os << "frame: " << i.frame.value("name", std::string("?")) << " [" << units << "]: "
+       << i.frame.value("definition", std::string()) << "\n";
+    const auto& t = i.frame["T_frame_world"];
+    if (t.is_object() && t.contains("t") && t.contains("q_xyzw"))
+      os << "  T_frame_world: t " << t["t"].dump() << " m, q_xyzw " << t["q_xyzw"].dump() << "\n";
+    const auto& c = i.frame["T_firstcamera_frame"];
+    if (c.is_object() && c.contains("t") && c.contains("q_xyzw"))
+      os << "  T_firstcamera_frame: t " << c["t"].dump() << " m, q_xyzw " << c["q_xyzw"].dump() << "\n";
+  }
+  if (!i.wkt.empty()) os << "WKT: " << i.wkt << "\n";
+  std::snprintf(b, sizeof(b), "scale %g %g %g, offset %.4f %.4f %.4f\n", H.scale.x(), H.scale.y(), H.scale.z(),
+                H.offset.x(), H.offset.y(), H.offset.z());
+  os << b;
+  if (i.has_bounds) {
+    std::snprintf(b, sizeof(b), "bounds [%.4f %.4f %.4f] .. [%.4f %.4f %.4f] %s\n", i.min.x(), i.min.y(), i.min.z(),
+                  i.max.x(), i.max.y(), i.max.z(), units.c_str());
+    os << b;
+  }
+  os << "records:";
+  for (const auto& v : i.vlrs) os << " '" << v.user_id << "' " << v.record_id << " (" << v.description << ", " << v.data.size() << " B);";
+  os << "\nclasses:\n";
+  for (const auto& [code, n] : i.classes) {
+    std::snprintf(b, sizeof(b), "  %3d %-48s %12llu  %6.2f %%\n", code, lasClassName(code).c_str(),
+                  static_cast<unsigned long long>(n), H.points ? 100.0 * double(n) / double(H.points) : 0.0);
+    os << b;
+  }
+  os << "fields:\n";
+  for (const auto& f : i.fields) {
+    const bool eb = std::count(i.extra_fields.begin(), i.extra_fields.end(), f.name) > 0;
+    os << "  " << f.name << " : " << toString(f.type);
+    if (f.has_range) {
+      std::snprintf(b, sizeof(b), "  [%g .. %g]", f.min, f.max);
+      os << b;
+    }
+    if (eb) os << "  (extra bytes)";
+    os << "\n";
+  }
+  for (const auto& w : i.warnings) os << "warning: " << w << "\n";
+  return os.str();
 }
 
 }  // namespace crackscan::io

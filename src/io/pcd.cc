@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
 
 #include "core/atomic_file.h"
@@ -14,6 +15,9 @@ namespace crackscan::io {
 namespace {
 
 using detail::readScalar;
+
+constexpr std::size_t kMaxColumns = 65536;         // values per point (COUNT summed over fields)
+constexpr long long kMaxDim = 0xffffffffLL;         // WIDTH and HEIGHT are uint32 in PCL
 
 struct PcdField {
   std::string name;
@@ -125,23 +129,34 @@ PointCloud readPcd(const std::string& path) {
       fields.clear();
       for (std::size_t i = 1; i < tok.size(); ++i) fields.push_back({tok[i]});
     } else if (key == "SIZE") {
-      for (std::size_t i = 1; i < tok.size(); ++i) sizes.push_back(static_cast<int>(toInt(tok[i])));
+      for (std::size_t i = 1; i < tok.size(); ++i) {
+        const long long v = toInt(tok[i]);
+        if (v != 1 && v != 2 && v != 4 && v != 8) throw bad("SIZE must be 1, 2, 4 or 8, got " + tok[i]);
+        sizes.push_back(static_cast<int>(v));
+      }
     } else if (key == "TYPE") {
       for (std::size_t i = 1; i < tok.size(); ++i) {
         if (tok[i].size() != 1) throw bad("TYPE must be F, I or U");
         types.push_back(tok[i][0]);
       }
     } else if (key == "COUNT") {
-      for (std::size_t i = 1; i < tok.size(); ++i) counts.push_back(static_cast<int>(toInt(tok[i])));
+      for (std::size_t i = 1; i < tok.size(); ++i) {
+        const long long v = toInt(tok[i]);
+        if (v < 1 || v > static_cast<long long>(kMaxColumns)) throw bad("COUNT must be in [1, " + std::to_string(kMaxColumns) + "]");
+        counts.push_back(static_cast<int>(v));
+      }
     } else if (key == "WIDTH") {
       if (tok.size() < 2) throw bad("missing value");
       width = toInt(tok[1]);
+      if (width < 0 || width > kMaxDim) throw bad("WIDTH must be in [0, 2^32)");
     } else if (key == "HEIGHT") {
       if (tok.size() < 2) throw bad("missing value");
       height = toInt(tok[1]);
+      if (height < 0 || height > kMaxDim) throw bad("HEIGHT must be in [0, 2^32)");
     } else if (key == "POINTS") {
       if (tok.size() < 2) throw bad("missing value");
       points = toInt(tok[1]);
+      if (points < 0) throw bad("POINTS must be >= 0");
     } else if (key == "VIEWPOINT") {
       // Ignored: crackscan clouds are always in their own frame.
     } else if (key == "DATA") {
@@ -159,22 +174,62 @@ PointCloud readPcd(const std::string& path) {
   if (counts.empty()) counts.assign(fields.size(), 1);
   if (counts.size() != fields.size())
     throw std::runtime_error(path + ": PCD header: FIELDS and COUNT have different lengths");
-  if (points < 0) points = width * height;
-  if (width < 0 || height < 0 || points != width * height)
+  if (width < 0) throw std::runtime_error(path + ": PCD header has no WIDTH");
+  // Both < 2^32, so the product fits in 64 bits unsigned; POINTS must equal it.
+  const unsigned long long wh = static_cast<unsigned long long>(width) * static_cast<unsigned long long>(height);
+  if (wh > static_cast<unsigned long long>(std::numeric_limits<long long>::max()))
+    throw std::runtime_error(path + ": PCD header: WIDTH * HEIGHT (" + std::to_string(width) + " * " +
+                             std::to_string(height) + ") is too large");
+  if (points < 0) points = static_cast<long long>(wh);
+  if (points < 0 || static_cast<unsigned long long>(points) != wh)
     throw std::runtime_error(path + ": PCD header: POINTS (" + std::to_string(points) +
                              ") != WIDTH * HEIGHT (" + std::to_string(width) + " * " +
                              std::to_string(height) + ")");
-  std::size_t row = 0;
+  std::size_t row = 0, n_columns = 0;
   for (std::size_t i = 0; i < fields.size(); ++i) {
     auto& f = fields[i];
     if (counts[i] < 1) throw std::runtime_error(path + ": PCD field '" + f.name + "' has COUNT < 1");
     f.count = counts[i];
+    n_columns += static_cast<std::size_t>(f.count);
+    if (n_columns > kMaxColumns)
+      throw std::runtime_error(path + ": PCD header: more than " + std::to_string(kMaxColumns) + " values per point");
     f.type = pcdType(types[i], sizes[i], path, f.name);
     f.offset = row;
     row += static_cast<std::size_t>(sizes[i]) * static_cast<std::size_t>(f.count);
   }
 
   const std::size_t n = static_cast<std::size_t>(points);
+  // The body must be able to hold n points before anything is allocated for them (a header
+  // claiming 2^40 points in a small file is refused, not allocated).
+  const std::size_t avail = data.size() > pos ? data.size() - pos : 0;
+  if (mode == "binary" && n > avail / row)
+    throw std::runtime_error(path + ": PCD binary data truncated: " + std::to_string(n) + " points of " +
+                             std::to_string(row) + " bytes expected, " + std::to_string(avail) + " bytes present");
+  // binary_compressed: uint32 compressed size, uint32 raw size, then the LZF data.
+  std::size_t n_comp = 0, n_raw = 0;
+  if (mode == "binary_compressed") {
+    if (n > (std::numeric_limits<std::uint32_t>::max() / row))
+      throw std::runtime_error(path + ": PCD binary_compressed: " + std::to_string(n) + " points of " +
+                               std::to_string(row) + " bytes exceed the format's 4 GiB");
+    std::uint32_t sizes_le[2] = {0, 0};
+    if (avail < 8) throw std::runtime_error(path + ": PCD binary_compressed data truncated (no size words)");
+    std::memcpy(sizes_le, data.data() + pos, 8);
+    n_comp = sizes_le[0], n_raw = sizes_le[1];
+    if (avail - 8 < n_comp)
+      throw std::runtime_error(path + ": PCD binary_compressed data truncated: " + std::to_string(n_comp) +
+                               " compressed bytes expected, " + std::to_string(avail - 8) + " present");
+    if (n_raw != n * row)
+      throw std::runtime_error(path + ": PCD binary_compressed holds " + std::to_string(n_raw) + " bytes, " +
+                               std::to_string(n * row) + " expected for " + std::to_string(n) + " points");
+    // LZF expands at most 264 bytes per 3-byte back-reference: a larger raw size is corrupt.
+    if (n_raw / 88 > n_comp)
+      throw std::runtime_error(path + ": PCD binary_compressed data is corrupt (" + std::to_string(n_comp) +
+                               " compressed bytes cannot hold " + std::to_string(n_raw) + ")");
+  }
+  // An ascii value takes at least one character and one separator (none after the last).
+  if (mode == "ascii" && n > 0 && n > (avail + 1) / 2 / n_columns)
+    throw std::runtime_error(path + ": PCD ascii data too short: " + std::to_string(n) + " points of " +
+                             std::to_string(n_columns) + " values cannot fit in " + std::to_string(avail) + " bytes");
   PointCloud cloud;
   cloud.xyz.assign(n, Eigen::Vector3f::Zero());
   // One column per scalar value (a field with COUNT k gives name_0..name_{k-1}).
@@ -235,11 +290,12 @@ PointCloud readPcd(const std::string& path) {
       std::uint32_t packed = 0;
       if (raw) {
         std::memcpy(&packed, raw, 4);
-      } else if (col_types[ci] == ScalarType::kFloat32) {
-        const float fv = static_cast<float>(v);
-        std::memcpy(&packed, &fv, 4);
       } else {
-        packed = static_cast<std::uint32_t>(v);
+        // An ascii value: the 4 bytes a binary file would hold for it (float bits for F, the
+        // integer clamped to its type for I/U, so "-1" in an I column is 0xffffffff).
+        unsigned char bytes[4];
+        detail::writeScalar(bytes, col_types[ci], v);
+        std::memcpy(&packed, bytes, 4);
       }
       (*red)[i] = (packed >> 16) & 0xff;
       (*green)[i] = (packed >> 8) & 0xff;
@@ -247,21 +303,10 @@ PointCloud readPcd(const std::string& path) {
     }
   };
 
-  // binary_compressed: uint32 compressed size, uint32 raw size, LZF data whose raw bytes are
-  // field-major (all points of field 0, then field 1, ...); transposed here into binary rows.
+  // binary_compressed (sizes checked above): the LZF data's raw bytes are field-major (all
+  // points of field 0, then field 1, ...); transposed here into binary rows.
   std::vector<unsigned char> rows;
   if (mode == "binary_compressed") {
-    std::uint32_t sizes_le[2] = {0, 0};
-    if (data.size() < pos || data.size() - pos < 8)
-      throw std::runtime_error(path + ": PCD binary_compressed data truncated (no size words)");
-    std::memcpy(sizes_le, data.data() + pos, 8);
-    const std::size_t n_comp = sizes_le[0], n_raw = sizes_le[1];
-    if (data.size() - pos - 8 < n_comp)
-      throw std::runtime_error(path + ": PCD binary_compressed data truncated: " + std::to_string(n_comp) +
-                               " compressed bytes expected, " + std::to_string(data.size() - pos - 8) + " present");
-    if (n_raw != n * row)
-      throw std::runtime_error(path + ": PCD binary_compressed holds " + std::to_string(n_raw) + " bytes, " +
-                               std::to_string(n * row) + " expected for " + std::to_string(n) + " points");
     const std::vector<unsigned char> raw =
         lzfDecompress(reinterpret_cast<const unsigned char*>(data.data()) + pos + 8, n_comp, n_raw, path);
     rows.resize(n * row);

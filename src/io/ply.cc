@@ -131,13 +131,55 @@ PointCloud readPly(const std::string& path) {
   int axis_of[3] = {-1, -1, -1};
   for (std::size_t i = 0; i < vertex.props.size(); ++i) {
     const auto& nm = vertex.props[i].name;
-    if (nm == "x" || nm == "y" || nm == "z") axis_of[nm[0] - 'x'] = static_cast<int>(i);
+    if (nm == "x" || nm == "y" || nm == "z") {
+      if (axis_of[nm[0] - 'x'] >= 0)
+        throw std::runtime_error(path + ": PLY vertex property '" + nm + "' appears twice");
+      axis_of[nm[0] - 'x'] = static_cast<int>(i);
+    }
   }
   for (int a = 0; a < 3; ++a)
     if (axis_of[a] < 0)
       throw std::runtime_error(path + ": PLY vertex has no '" + std::string(1, char('x' + a)) + "' property");
 
   const std::size_t n = static_cast<std::size_t>(vertex.count);
+  // Where the vertices start and whether the body can hold them, before anything is allocated
+  // for them (a header claiming 2^40 vertices in a small file is refused, not allocated).
+  std::size_t row = 0;
+  std::vector<std::size_t> offs;
+  for (const auto& p : vertex.props) {
+    offs.push_back(row);
+    row += scalarSize(p.type);
+  }
+  const std::size_t avail = data.size() - std::min(pos, data.size());
+  std::size_t off = pos;  // binary: first vertex byte
+  if (enc == Enc::kAscii) {
+    // An ascii value takes at least one character and one separator.
+    if (n > 0 && n > (avail + 1) / 2 / vertex.props.size())
+      throw std::runtime_error(path + ": PLY ascii data too short: " + std::to_string(n) + " vertices of " +
+                               std::to_string(vertex.props.size()) + " values cannot fit in " +
+                               std::to_string(avail) + " bytes");
+  } else {
+    for (const auto& e : elements) {
+      if (&e == &vertex) break;
+      std::size_t sz = 0;
+      for (const auto& p : e.props) {
+        if (p.is_list)
+          throw std::runtime_error(path + ": PLY element '" + e.name +
+                                   "' with list properties precedes the vertices (unsupported)");
+        sz += scalarSize(p.type);
+      }
+      const std::size_t count = static_cast<std::size_t>(e.count);
+      if (sz > 0 && (off > data.size() || count > (data.size() - off) / sz))
+        throw std::runtime_error(path + ": PLY binary data truncated: element '" + e.name + "' (" +
+                                 std::to_string(e.count) + " x " + std::to_string(sz) +
+                                 " bytes) does not fit in the file");
+      off += sz * count;
+    }
+    if (off > data.size() || n > (data.size() - off) / row)
+      throw std::runtime_error(path + ": PLY binary data truncated: " + std::to_string(n) + " vertices of " +
+                               std::to_string(row) + " bytes expected, " +
+                               std::to_string(off < data.size() ? data.size() - off : 0) + " bytes present");
+  }
   PointCloud cloud;
   cloud.xyz.assign(n, Eigen::Vector3f::Zero());
   std::vector<std::vector<double>*> dst(vertex.props.size(), nullptr);
@@ -171,7 +213,7 @@ PointCloud readPly(const std::string& path) {
     };
     for (const auto& e : elements) {
       if (&e == &vertex) break;
-      for (long long k = 0; k < e.count; ++k) skipLine();  // ascii elements are one per line
+      for (long long k = 0; k < e.count && p < end; ++k) skipLine();  // ascii elements are one per line
     }
     for (std::size_t i = 0; i < n; ++i) {
       for (std::size_t j = 0; j < vertex.props.size(); ++j) {
@@ -188,28 +230,6 @@ PointCloud readPly(const std::string& path) {
       }
     }
   } else {
-    std::size_t off = pos;
-    for (const auto& e : elements) {
-      if (&e == &vertex) break;
-      std::size_t sz = 0;
-      for (const auto& p : e.props) {
-        if (p.is_list)
-          throw std::runtime_error(path + ": PLY element '" + e.name +
-                                   "' with list properties precedes the vertices (unsupported)");
-        sz += scalarSize(p.type);
-      }
-      off += sz * static_cast<std::size_t>(e.count);
-    }
-    std::size_t row = 0;
-    std::vector<std::size_t> offs;
-    for (const auto& p : vertex.props) {
-      offs.push_back(row);
-      row += scalarSize(p.type);
-    }
-    if (off > data.size() || (data.size() - off) < row * n)
-      throw std::runtime_error(path + ": PLY binary data truncated: " + std::to_string(row * n) +
-                               " bytes expected for " + std::to_string(n) + " vertices, " +
-                               std::to_string(off < data.size() ? data.size() - off : 0) + " present");
     const auto* base = reinterpret_cast<const unsigned char*>(data.data()) + off;
     unsigned char tmp[8];
     for (std::size_t i = 0; i < n; ++i) {
@@ -229,11 +249,18 @@ PointCloud readPly(const std::string& path) {
   return cloud;
 }
 
-void writePly(const std::string& path, const PointCloud& cloud, PlyFormat format) {
+void writePly(const std::string& path, const PointCloud& cloud, PlyFormat format,
+              const std::vector<std::string>& comments) {
   detail::requireFieldSizes(path, cloud);
   std::string header = "ply\nformat ";
   header += format == PlyFormat::kAscii ? "ascii" : "binary_little_endian";
-  header += " 1.0\ncomment written by crackscan\nelement vertex " + std::to_string(cloud.size()) +
+  header += " 1.0\ncomment written by crackscan\n";
+  for (const auto& c : comments) {
+    if (c.find_first_of("\r\n") != std::string::npos)
+      throw std::invalid_argument(path + ": PLY comment holds a line break: '" + c + "'");
+    header += "comment " + c + "\n";
+  }
+  header += "element vertex " + std::to_string(cloud.size()) +
             "\nproperty float x\nproperty float y\nproperty float z\n";
   std::vector<detail::ColumnOut> outs;
   for (const auto& [name, values] : cloud.fields) {

@@ -209,6 +209,17 @@ TEST(Ply, AsciiRoundTripAllTypes) {
   EXPECT_NE(detail::readFile(d / "a.ply").find("property uchar f_uint8\n"), std::string::npos);
 }
 
+// Header comments carry the frame statement of cloud.ply; readers skip them.
+TEST(Ply, HeaderCommentsAreWrittenAndSkipped) {
+  TempDir d;
+  const PointCloud c = makeTypedCloud(20);
+  writePly(d / "a.ply", c, PlyFormat::kBinaryLittleEndian, {"frame {\"name\":\"world\",\"units\":\"m\"}"});
+  EXPECT_NE(detail::readFile(d / "a.ply").find("\ncomment frame {\"name\":\"world\",\"units\":\"m\"}\n"),
+            std::string::npos);
+  expectSameCloud(c, readPly(d / "a.ply"));
+  EXPECT_THROW(writePly(d / "b.ply", c, PlyFormat::kAscii, {"two\nlines"}), std::invalid_argument);
+}
+
 TEST(Ply, ReadsMeshAndBigEndian) {
   TempDir d;
   std::ofstream(d / "m.ply") << "ply\nformat ascii 1.0\ncomment mesh\nelement vertex 3\n"
@@ -295,6 +306,77 @@ TEST(PointCloud, Summary) {
   PointCloud only_nan;
   only_nan.xyz = {{nan, nan, nan}};
   EXPECT_FALSE(summarizeCloud(only_nan).has_bounds);
+}
+
+// Regression inputs found by fuzz/pcd_fuzz and fuzz/ply_fuzz (docs/fuzzing.md): each must be a
+// std::runtime_error naming the file and the problem, never UB, a huge allocation or a hang.
+void expectReadError(PointCloud (*read)(const std::string&), const std::string& path, const std::string& what) {
+  try {
+    read(path);
+    ADD_FAILURE() << path << ": no exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+  }
+}
+
+TEST(Pcd, AsciiPackedColourInIntegerColumn) {
+  // "-1" in a signed rgb column was cast to uint32 (UB); it is the bit pattern 0xffffffff.
+  TempDir d;
+  std::ofstream(d / "rgb.pcd") << "VERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F I\nWIDTH 2\nHEIGHT 1\n"
+                                  "DATA ascii\n0 0 0 -1\n1 1 1 65794\n";  // 0xffffffff, 0x00010102
+  const PointCloud c = readPcd(d / "rgb.pcd");
+  EXPECT_EQ(c.field("red"), (std::vector<double>{255, 1}));
+  EXPECT_EQ(c.field("green"), (std::vector<double>{255, 1}));
+  EXPECT_EQ(c.field("blue"), (std::vector<double>{255, 2}));
+}
+
+TEST(Pcd, HeaderSizesBeyondTheFileAreRefusedBeforeAllocating) {
+  TempDir d;
+  const std::string head = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\n";
+  std::ofstream(d / "bin.pcd") << head << "WIDTH 1099511627776\nHEIGHT 1\nDATA binary\n0123";
+  expectReadError(readPcd, d / "bin.pcd", "WIDTH must be in [0, 2^32)");
+  std::ofstream(d / "bin2.pcd") << head << "WIDTH 4294967295\nHEIGHT 2\nDATA binary\n0123";
+  expectReadError(readPcd, d / "bin2.pcd", "PCD binary data truncated");
+  std::ofstream(d / "bin3.pcd") << head << "WIDTH 4294967295\nHEIGHT 4294967295\nDATA binary\n0123";
+  expectReadError(readPcd, d / "bin3.pcd", "WIDTH * HEIGHT (4294967295 * 4294967295) is too large");
+  std::ofstream(d / "asc.pcd") << head << "WIDTH 100000000\nHEIGHT 1\nDATA ascii\n1 2 3\n";
+  expectReadError(readPcd, d / "asc.pcd", "PCD ascii data too short: 100000000 points");
+  std::ofstream(d / "count.pcd") << "VERSION 0.7\nFIELDS x y z h\nSIZE 4 4 4 4\nTYPE F F F F\n"
+                                    "COUNT 1 1 1 2147483647\nWIDTH 0\nHEIGHT 1\nDATA ascii\n";
+  expectReadError(readPcd, d / "count.pcd", "COUNT must be in [1, 65536]");
+  std::ofstream(d / "size.pcd") << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 -4\nTYPE F F F\nWIDTH 0\nDATA ascii\n";
+  expectReadError(readPcd, d / "size.pcd", "SIZE must be 1, 2, 4 or 8");
+  std::ofstream(d / "points.pcd") << head << "WIDTH 2\nHEIGHT 3\nPOINTS 7\nDATA ascii\n";
+  expectReadError(readPcd, d / "points.pcd", "POINTS (7) != WIDTH * HEIGHT (2 * 3)");
+  // 8 compressed bytes cannot expand to 4 GB: refused before the output buffer is allocated.
+  const std::uint32_t words[2] = {8, 4294967292u};
+  std::ofstream(d / "lzf.pcd", std::ios::binary)
+      << head << "WIDTH 357913941\nHEIGHT 1\nDATA binary_compressed\n"
+      << std::string(reinterpret_cast<const char*>(words), 8) << std::string(8, '\x1f');
+  expectReadError(readPcd, d / "lzf.pcd", "PCD binary_compressed data is corrupt");
+}
+
+TEST(Ply, HeaderSizesBeyondTheFileAreRefusedBeforeAllocating) {
+  TempDir d;
+  const std::string props = "property float x\nproperty float y\nproperty float z\n";
+  std::ofstream(d / "bin.ply") << "ply\nformat binary_little_endian 1.0\nelement vertex 9000000000000000000\n"
+                               << props << "end_header\n0123";
+  expectReadError(readPly, d / "bin.ply", "PLY binary data truncated");
+  std::ofstream(d / "pre.ply") << "ply\nformat binary_little_endian 1.0\nelement junk 9000000000000000000\n"
+                                  "property double a\nelement vertex 0\n"
+                               << props << "end_header\n";
+  expectReadError(readPly, d / "pre.ply", "element 'junk'");
+  std::ofstream(d / "asc.ply") << "ply\nformat ascii 1.0\nelement vertex 100000000\n" << props << "end_header\n1 2 3\n";
+  expectReadError(readPly, d / "asc.ply", "PLY ascii data too short: 100000000 vertices");
+  // 2^62 lines to skip before the vertices: stops at the end of the data instead of looping.
+  std::ofstream(d / "skip.ply") << "ply\nformat ascii 1.0\nelement face 4611686018427387904\n"
+                                   "property list uchar int vertex_indices\nelement vertex 1\n"
+                                << props << "end_header\n3 0 1 2\n";
+  expectReadError(readPly, d / "skip.ply", "PLY ascii data ends at vertex 0 of 1");
+  std::ofstream(d / "dup.ply") << "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n" << props
+                               << "end_header\n1 2 3 4\n";
+  expectReadError(readPly, d / "dup.ply", "PLY vertex property 'x' appears twice");
 }
 
 }  // namespace

@@ -49,7 +49,9 @@ void StampOrderer::push(TimeNs stamp, Deliver deliver) {
   }
   max_stamp_ = std::max(max_stamp_, stamp);
   heap_.push({stamp, seq_++, std::move(deliver)});
-  while (!heap_.empty() && max_stamp_ - heap_.top().stamp > window_) popOne();
+  // Stamps far apart (a corrupt recording) must not overflow the difference.
+  TimeNs lag = 0;
+  while (!heap_.empty() && (__builtin_sub_overflow(max_stamp_, heap_.top().stamp, &lag) || lag > window_)) popOne();
 }
 
 void StampOrderer::popOne() {

@@ -6,11 +6,14 @@
 #include <sensor_msgs/Imu.h>
 #include <sensor_msgs/PointCloud2.h>
 
+#include <cstring>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <opencv2/imgcodecs.hpp>
 
 #include "io/inspect.h"
+#include "io/pcd.h"
 #include "io/recording.h"
 #include "io/test_util.h"
 
@@ -298,6 +301,45 @@ TEST(Bag, TruncatedBagIsAClearError) {
   EXPECT_THROW(readRecording(d / "missing.bag"), std::runtime_error);
 }
 
+// Found by fuzz/bag_fuzz: librosbag trusts record lengths, so a corrupt one made it allocate
+// 2.3 GB before failing; io checks the record structure first and names the byte offset.
+TEST(Bag, CorruptRecordLengthsAreRefusedBeforeLibrosbag) {
+  TempDir d;
+  writeBag(d / "a.bag", makeRecording(2, 3, 1));
+  std::string bytes;
+  {
+    std::ifstream in(d / "a.bag", std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const auto at = bytes.find("index_pos=");
+  ASSERT_NE(at, std::string::npos);
+  std::uint64_t index_pos = 0;
+  std::memcpy(&index_pos, bytes.data() + at + 10, 8);
+  ASSERT_LT(index_pos + 4, bytes.size());
+  auto expectCorrupt = [&](const std::string& name, const std::string& content, const std::string& what) {
+    std::ofstream(d / name, std::ios::binary) << content;
+    try {
+      readRecording(d / name);
+      ADD_FAILURE() << name << ": no exception";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(d / name), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  std::string len = bytes;
+  const std::uint32_t huge = 0x8a000000u;
+  std::memcpy(len.data() + index_pos, &huge, 4);  // the first index record's header length
+  expectCorrupt("len.bag", len, "bag is truncated or corrupt at byte " + std::to_string(index_pos));
+  std::string pos = bytes;
+  const std::uint64_t mid = index_pos + 1;
+  std::memcpy(pos.data() + at + 10, &mid, 8);
+  expectCorrupt("pos.bag", pos, "is not the start of a record");
+  std::string magic = bytes;
+  magic[7] = '?';  // "#ROSBA? V2.0": librosbag would parse it
+  expectCorrupt("magic.bag", magic, "is not supported (2.0 only)");
+  expectCorrupt("beyond.bag", bytes.substr(0, index_pos), "bag is truncated: its index starts at byte");
+}
+
 // Header stamps out of order and duplicated while bag (receive) time is monotonic.
 void writeShuffledImu(const std::string& path, const std::vector<TimeNs>& stamps) {
   {
@@ -566,6 +608,28 @@ TEST(Folder, ImuCsvStampsBeyondInt64AreSkippedNotOverflowed) {
   EXPECT_TRUE(hasWarning(r.report, "imu.csv:2: malformed row")) << allWarnings(r.report);
   ASSERT_EQ(r.imu.size(), 1u);
   EXPECT_EQ(r.imu[0].t, std::numeric_limits<TimeNs>::max());  // the whole-ns column wins
+}
+
+// Found by fuzz/imu_csv_fuzz: stamps 9.5e18 ns apart overflowed the orderer's window test (UB);
+// negative stamps (not ROS time) are now skipped like malformed rows and names.
+TEST(Folder, NegativeStampsAreSkipped) {
+  TempDir d;
+  fs::create_directories(d / "rec/lidar");
+  std::ofstream(d / "rec/imu.csv")
+      << "stamp_nanoseconds,angular_velocity_x,angular_velocity_y,angular_velocity_z,"
+         "linear_acceleration_x,linear_acceleration_y,linear_acceleration_z\n"
+         "7864181100000000000,0.1,0.2,0.3,0,0,1\n"
+         "-1700000001500000000,0.1,0.2,0.3,0,0,1\n";
+  writePcd(d / "rec/lidar/-5.pcd", PointCloud{}, PcdFormat::kBinary);
+  ReadOptions ro;
+  ro.read_images = false;
+  const Recording r = readRecording(d / "rec", ro);
+  ASSERT_EQ(r.imu.size(), 1u);
+  EXPECT_EQ(r.imu[0].t, 7864181100000000000LL);
+  EXPECT_EQ(r.report.skipped_imu, 1u);
+  EXPECT_TRUE(hasWarning(r.report, "imu.csv:3: malformed row")) << allWarnings(r.report);
+  EXPECT_EQ(r.report.skipped_scans, 1u);
+  EXPECT_TRUE(hasWarning(r.report, "-5.pcd: name is not a stamp in ns (>= 0)")) << allWarnings(r.report);
 }
 
 TEST(Inspect, BagAndFolder) {

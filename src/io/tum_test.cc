@@ -65,5 +65,23 @@ TEST(Tum, BadLinesNameFileAndLine) {
   EXPECT_THROW(readTum(d / "none.txt"), std::runtime_error);
 }
 
+// Found by fuzz/tum_fuzz: an 11-digit stamp overflowed int64 nanoseconds (UB) instead of being refused.
+TEST(Tum, StampBeyondInt64NanosecondsIsRefused) {
+  TempDir d;
+  std::ofstream(d / "big.txt") << "17095516101 1 0 0 0 0 0 1\n";
+  std::ofstream(d / "edge.txt") << "9223372036.9 1 0 0 0 0 0 1\n";
+  for (const char* f : {"big.txt", "edge.txt"}) {
+    try {
+      readTum(d / f);
+      FAIL() << f;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(std::string(f) + ":1: bad time"), std::string::npos) << e.what();
+    }
+  }
+  // The largest whole-second stamp that fits is still exact.
+  std::ofstream(d / "max.txt") << "9223372035.999999999 1 0 0 0 0 0 1\n";
+  EXPECT_EQ(readTum(d / "max.txt").poses()[0].t, 9'223'372'035'999'999'999LL);
+}
+
 }  // namespace
 }  // namespace crackscan::io

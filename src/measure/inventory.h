@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "core/output_frame.h"
 #include "core/pose.h"
 #include "measure/stations.h"
 
@@ -114,12 +115,21 @@ void combineStationViews(Station& station, const StationOptions& options);
 
 // ---- files (inventory_io.cc)
 
-/// cracks.json (units, per crack: id, length, widths, polyline, stations with views; views list).
-void writeInventoryJson(const CrackInventory& inventory, const std::string& path);
+/// cracks.json (units, per crack: id, length, widths, polyline, stations with views; views list;
+/// "frame": the statement of core/output_frame.h, positions in world).
+void writeInventoryJson(const CrackInventory& inventory, const std::string& path, const RunFrames& frames = RunFrames{});
 /// Reads it back (round trip); throws std::runtime_error naming the file and field.
 CrackInventory readInventoryJson(const std::string& path);
 /// cracks.csv: one row per station (crack_id, station_id, s_mm, x y z, width_mm, uncertainty_mm,
 /// mask/profile widths, views_used, views_seen, best footprint, status).
 void writeInventoryCsv(const CrackInventory& inventory, const std::string& path);
+/// Width class of a crack's max width [mm]: "<0.1", "0.1-0.2", "0.2-0.3", "0.3-0.5", "0.5-1.0",
+/// ">1.0" (upper bounds exclusive), "unmeasured" without a measured station.
+std::string widthClassLabel(double max_width_mm, std::size_t stations_measured);
+/// cracks.geojson: a FeatureCollection of one LineString Z per crack (coordinates in the export
+/// frame of `frames`, its units), properties id, length_mm, max/mean width, stations, width
+/// class; the foreign member "frame" states frame, units and transforms (docs/formats.md#geojson).
+void writeInventoryGeojson(const CrackInventory& inventory, const std::string& path,
+                           const RunFrames& frames = RunFrames{});
 
 }  // namespace crackscan::measure

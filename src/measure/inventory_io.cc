@@ -1,4 +1,4 @@
-// The crack inventory's files: cracks.json (write and read back) and cracks.csv.
+// The crack inventory's files: cracks.json (write and read back), cracks.csv and cracks.geojson.
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -39,10 +39,11 @@ void readWidths(const nlohmann::json& j, W& w) {
 
 }  // namespace
 
-void writeInventoryJson(const CrackInventory& inv, const std::string& path) {
+void writeInventoryJson(const CrackInventory& inv, const std::string& path, const RunFrames& frames) {
   nlohmann::json j;
   j["units"] = {{"positions", "m (world)"}, {"widths", "mm"}, {"s", "mm"}, {"length", "mm"}, {"pixels", "px"},
                 {"footprint", "mm/px"}, {"angles", "deg"}, {"stamp", "s (camera clock)"}};
+  j["frame"] = frameStatementJson(frames, false);
   j["width_method"] = inv.width_method;
   j["spacing_mm"] = inv.spacing_mm;
   j["summary"] = {{"cracks", inv.cracks.size()}, {"stations", inv.stations()}, {"stations_measured", inv.stationsMeasured()}};
@@ -182,6 +183,60 @@ void writeInventoryCsv(const CrackInventory& inv, const std::string& path) {
       os << buf;
     }
   writeFileAtomically(path, os.str());
+}
+
+std::string widthClassLabel(double max_width_mm, std::size_t stations_measured) {
+  if (stations_measured == 0 || !std::isfinite(max_width_mm)) return "unmeasured";
+  static const double edges[] = {0.1, 0.2, 0.3, 0.5, 1.0};
+  static const char* const labels[] = {"<0.1", "0.1-0.2", "0.2-0.3", "0.3-0.5", "0.5-1.0", ">1.0"};
+  std::size_t k = 0;
+  while (k < 5 && max_width_mm >= edges[k]) ++k;
+  return labels[k];
+}
+
+void writeInventoryGeojson(const CrackInventory& inv, const std::string& path, const RunFrames& frames) {
+  const OutputFrame& f = frames.exports;
+  // 0.01 mm: below the 0.1 mm LAS grid, and short text.
+  const double grid = 1e5 / f.unitsPerMetre();  // steps per file unit
+  auto position = [&](const Vec3& p_world) {
+    const Vec3 p = f.fromWorld(p_world);
+    return nlohmann::json{std::round(p.x() * grid) / grid, std::round(p.y() * grid) / grid,
+                          std::round(p.z() * grid) / grid};
+  };
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  nlohmann::json features = nlohmann::json::array();
+  for (const auto& c : inv.cracks) {
+    nlohmann::json coords = nlohmann::json::array();
+    for (const Vec3& p : c.polyline) {
+      coords.push_back(position(p));
+      const Vec3 q = f.fromWorld(p);
+      lo = lo.cwiseMin(q), hi = hi.cwiseMax(q);
+    }
+    nlohmann::json geometry;  // null: a crack without a centre line
+    if (coords.size() >= 2) geometry = {{"type", "LineString"}, {"coordinates", coords}};
+    else if (coords.size() == 1) geometry = {{"type", "Point"}, {"coordinates", coords[0]}};
+    features.push_back({{"type", "Feature"},
+                        {"id", c.id},
+                        {"geometry", geometry},
+                        {"properties",
+                         {{"id", c.id},
+                          {"length_mm", c.length_mm},
+                          {"max_width_mm", c.max_width_mm},
+                          {"mean_width_mm", c.mean_width_mm},
+                          {"stations", c.stations.size()},
+                          {"stations_measured", c.stations_measured},
+                          {"width_class", widthClassLabel(c.max_width_mm, c.stations_measured)},
+                          {"views", c.views.size()}}}});
+  }
+  nlohmann::json j{{"type", "FeatureCollection"}};
+  if (lo.allFinite()) j["bbox"] = {lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z()};
+  // RFC 7946 positions are WGS84 lon/lat unless agreed otherwise (section 4): these are not; the
+  // foreign member "frame" says what they are.
+  j["frame"] = frameStatementJson(frames, true);
+  j["units"] = {{"coordinates", f.units}, {"length", "mm"}, {"widths", "mm"}};
+  j["width_method"] = inv.width_method;
+  j["features"] = std::move(features);
+  writeFileAtomically(path, j.dump(1) + "\n");
 }
 
 }  // namespace crackscan::measure

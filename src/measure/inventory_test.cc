@@ -1,6 +1,7 @@
 #include "measure/inventory.h"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <filesystem>
@@ -164,6 +165,109 @@ TEST(Inventory, JsonRoundTripAndCsv) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("bad.json"), std::string::npos);
   }
+  fs::remove_all(dir);
+}
+
+TEST(Inventory, GeojsonLineStringsInTheExportFrame) {
+  std::vector<ViewMeasurement> views(2);
+  addPiece(views[0], 0, Vec3(0, 0, 0.6), Vec3(0.1, 0.01, 0.6), 0.4, 0.1);
+  addPiece(views[1], 1, Vec3(0, 0, 0.6), Vec3(0.1, 0.01, 0.6), 0.6, 0.2);
+  CrackInventory inv = buildInventory(views, StationOptions{}, InventoryOptions{});
+  ASSERT_EQ(inv.cracks.size(), 1u);
+  Crack dot;  // one centre-line point: a Point; none: geometry null
+  dot.id = 5;
+  dot.polyline = {Vec3(0.2, 0.3, 0.6)};
+  Crack none;
+  none.id = 6;
+  inv.cracks.push_back(dot);
+  inv.cracks.push_back(none);
+  const fs::path dir = fs::temp_directory_path() / "crackscan_inventory_geojson_test";
+  fs::create_directories(dir);
+  auto read = [&](const std::string& name) {
+    std::ifstream in(dir / name);
+    return nlohmann::json::parse(in);
+  };
+  // World, metres.
+  writeInventoryGeojson(inv, (dir / "w.geojson").string());
+  const nlohmann::json w = read("w.geojson");
+  EXPECT_EQ(w["type"], "FeatureCollection");
+  EXPECT_EQ(w["frame"]["name"], "world");
+  EXPECT_EQ(w["units"]["coordinates"], "m");
+  ASSERT_EQ(w["features"].size(), 3u);
+  const Crack& c = inv.cracks[0];
+  const auto& f = w["features"][0];
+  EXPECT_EQ(f["type"], "Feature");
+  EXPECT_EQ(f["geometry"]["type"], "LineString");
+  const auto& coords = f["geometry"]["coordinates"];
+  ASSERT_EQ(coords.size(), c.polyline.size());
+  ASSERT_GE(coords.size(), 2u);
+  for (std::size_t k = 0; k < coords.size(); ++k) {
+    ASSERT_EQ(coords[k].size(), 3u);
+    for (int a = 0; a < 3; ++a) EXPECT_NEAR(coords[k][a].get<double>(), c.polyline[k][a], 0.5e-5);  // 0.01 mm grid
+  }
+  const auto& pr = f["properties"];
+  EXPECT_EQ(pr["id"], c.id);
+  EXPECT_DOUBLE_EQ(pr["length_mm"].get<double>(), c.length_mm);
+  EXPECT_NEAR(pr["length_mm"].get<double>(), 100.5, 2.0);  // the 0.1 m x 0.01 m segment
+  EXPECT_DOUBLE_EQ(pr["max_width_mm"].get<double>(), c.max_width_mm);
+  EXPECT_DOUBLE_EQ(pr["mean_width_mm"].get<double>(), c.mean_width_mm);
+  EXPECT_EQ(pr["stations"], c.stations.size());
+  EXPECT_EQ(pr["stations_measured"], c.stations_measured);
+  ASSERT_GE(c.max_width_mm, 0.4 - 1e-9);  // between the two views' widths
+  ASSERT_LE(c.max_width_mm, 0.6 + 1e-9);
+  EXPECT_EQ(pr["width_class"], c.max_width_mm < 0.5 ? "0.3-0.5" : "0.5-1.0");
+  EXPECT_EQ(w["features"][1]["geometry"]["type"], "Point");
+  EXPECT_EQ(w["features"][1]["properties"]["width_class"], "unmeasured");
+  EXPECT_TRUE(w["features"][2]["geometry"].is_null());
+  ASSERT_EQ(w["bbox"].size(), 6u);
+  EXPECT_NEAR(w["bbox"][3].get<double>(), 0.2, 1e-12);  // max x: the Point
+  // A user frame in millimetres: coordinates = 1000 (R p + t).
+  RunFrames frames;
+  frames.exports = parseOutputFrame("name: deck\nunits: mm\nT_user_world: [0, -1, 0, 5, 1, 0, 0, -2, 0, 0, 1, 0.25, "
+                                    "0, 0, 0, 1]\n",
+                                    "deck.yaml");
+  frames.T_firstcamera_world = makePose(Quat::Identity(), Vec3(0, 0, -1));
+  writeInventoryGeojson(inv, (dir / "u.geojson").string(), frames);
+  const nlohmann::json u = read("u.geojson");
+  EXPECT_EQ(u["frame"]["name"], "deck");
+  EXPECT_EQ(u["frame"]["units"], "mm");
+  EXPECT_EQ(u["units"]["coordinates"], "mm");
+  EXPECT_EQ(u["frame"]["T_frame_world"]["t"], nlohmann::json({5.0, -2.0, 0.25}));
+  const auto& uc = u["features"][0]["geometry"]["coordinates"];
+  for (std::size_t k = 0; k < uc.size(); ++k) {
+    const Vec3& p = c.polyline[k];
+    const Vec3 expected = 1000.0 * Vec3(-p.y() + 5, p.x() - 2, p.z() + 0.25);
+    for (int a = 0; a < 3; ++a) {
+      const double v = uc[k][a].get<double>();
+      EXPECT_NEAR(v, expected[a], 0.005 + 1e-9);
+      EXPECT_NEAR(v * 100, std::round(v * 100), 1e-6);  // on the 0.01 mm grid
+    }
+  }
+  EXPECT_DOUBLE_EQ(u["features"][0]["properties"]["length_mm"].get<double>(), c.length_mm);  // mm always
+  fs::remove_all(dir);
+}
+
+TEST(Inventory, WidthClassesAndTheFrameInCracksJson) {
+  EXPECT_EQ(widthClassLabel(0.05, 3), "<0.1");
+  EXPECT_EQ(widthClassLabel(0.1, 3), "0.1-0.2");
+  EXPECT_EQ(widthClassLabel(0.25, 3), "0.2-0.3");
+  EXPECT_EQ(widthClassLabel(0.3, 3), "0.3-0.5");
+  EXPECT_EQ(widthClassLabel(0.99, 3), "0.5-1.0");
+  EXPECT_EQ(widthClassLabel(1.0, 3), ">1.0");
+  EXPECT_EQ(widthClassLabel(0.4, 0), "unmeasured");
+  // cracks.json states its frame (world) and names the export frame.
+  CrackInventory inv;
+  RunFrames frames;
+  frames.exports = parseOutputFrame("name: deck\ntranslation: [1, 2, 3]\nquaternion_xyzw: [0, 0, 0, 1]\n", "deck.yaml");
+  const fs::path dir = fs::temp_directory_path() / "crackscan_inventory_frame_test";
+  fs::create_directories(dir);
+  writeInventoryJson(inv, (dir / "cracks.json").string(), frames);
+  std::ifstream in(dir / "cracks.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["frame"]["name"], "world");
+  EXPECT_EQ(j["frame"]["exports"]["name"], "deck");
+  EXPECT_EQ(j["units"]["positions"], "m (world)");  // the existing field is unchanged
+  EXPECT_TRUE(readInventoryJson((dir / "cracks.json").string()).cracks.empty());
   fs::remove_all(dir);
 }
 

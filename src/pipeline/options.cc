@@ -33,6 +33,7 @@ constexpr Section kSections[] = {
     {"fusion", "colour and crack-label fusion onto the cloud (fusion::FusionOptions, docs/fusion.md)"},
     {"measurement", "3D width measurement per view and station (measure::StationOptions, docs/measurement.md)"},
     {"inventory", "3D crack instances and stations (measure::InventoryOptions)"},
+    {"crackmap", "crack maps per face: SVG, DXF, JSON index (measure::CrackMapOptions, docs/crack-maps.md)"},
     {"report", "report.html"},
 };
 
@@ -47,6 +48,7 @@ bool withSection(const std::string& name, PipelineOptions& o, F&& f) {
   else if (name == "fusion") f(o.fusion);
   else if (name == "measurement") f(o.measurement);  // stations + cloud crop
   else if (name == "inventory") f(o.measurement.inventory);
+  else if (name == "crackmap") f(o.measurement.crackmap);
   else if (name == "report") f(o.report);
   else return false;
   return true;
@@ -123,6 +125,7 @@ void PipelineOptions::check() const {
   run("refinement", [&] { refinement.check(); });
   run("fusion", [&] { fusion.check(); });
   run("measurement", [&] { measurement.check(); });
+  run("crackmap", [&] { measurement.crackmap.check(); });  // its own section (checked by its name)
   run("report", [&] { report.check(); });
 }
 

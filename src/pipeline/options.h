@@ -1,6 +1,7 @@
 #pragma once
 // One YAML of options for every stage of `crackscan run` (docs/pipeline.md). Sections:
-// odometry, cleaning, keyframes, segmentation, refinement, fusion, measurement, inventory, report.
+// odometry, cleaning, keyframes, segmentation, refinement, fusion, measurement, inventory, crackmap,
+// report.
 // Every key is optional; unknown keys are errors naming the file and the key.
 #include <cstddef>
 #include <string>
@@ -10,6 +11,7 @@
 #include "core/field_visitor.h"
 #include "fusion/options.h"
 #include "lio/options.h"
+#include "measure/crack_map.h"
 #include "measure/inventory.h"
 #include "refine/classic_segmenter.h"
 #include "refine/ridge_tracking.h"
@@ -92,6 +94,8 @@ void visitFields(RefinementOptions& o, V& v) {
 struct MeasurementOptions {
   measure::StationOptions stations;    ///< section "measurement"
   measure::InventoryOptions inventory; ///< section "inventory"
+  /// Section "crackmap": crack maps per face of the member (measure/crack_map.h, docs/crack-maps.md).
+  measure::CrackMapOptions crackmap;
   /// [m] only cloud points this close to a crack-labelled point are used for the planes (0 = all)
   double cloud_crop_m = 0.05;
   void check() const;

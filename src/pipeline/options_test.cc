@@ -57,7 +57,7 @@ TEST(PipelineOptions, YamlRoundTripKeepsEveryValue) {
 TEST(PipelineOptions, PrintedConfigHasEverySectionAndComments) {
   const std::string y = toYaml(PipelineOptions{});
   for (const char* s : {"odometry:", "cleaning:", "keyframes:", "segmentation:", "refinement:", "fusion:",
-                        "measurement:", "inventory:", "report:"})
+                        "measurement:", "inventory:", "crackmap:", "report:"})
     EXPECT_NE(y.find(s), std::string::npos) << s;
   EXPECT_NE(y.find("sor_k: 60"), std::string::npos);
   EXPECT_NE(y.find("# SOR neighbours"), std::string::npos);
@@ -100,6 +100,26 @@ TEST(PipelineOptions, BadKeysSectionsAndValuesAreNamed) {
   EXPECT_NE(e.find("sam_checkpoint"), std::string::npos) << e;
   e = errorOf("- just\n- a list\n");
   EXPECT_NE(e.find("map of sections"), std::string::npos) << e;
+}
+
+TEST(PipelineOptions, CrackmapSectionReadsItsKeysAndFaceKeys) {
+  const PipelineOptions o = parsePipelineOptions(
+      "crackmap:\n  draw: all\n  grid_mm: 50\n  width_class_edges_mm: [0.2, 0.5]\n  face_sample_mm: 12\n", "cfg.yaml");
+  EXPECT_EQ(o.measurement.crackmap.draw, "all");
+  EXPECT_DOUBLE_EQ(o.measurement.crackmap.grid_mm, 50);
+  ASSERT_EQ(o.measurement.crackmap.width_class_edges_mm.size(), 2u);
+  EXPECT_DOUBLE_EQ(o.measurement.crackmap.faces.sample_mm, 12);
+  EXPECT_TRUE(o.measurement.crackmap.enabled);
+  const std::string y = toYaml(o);
+  EXPECT_NE(y.find("crackmap:"), std::string::npos);
+  EXPECT_NE(y.find("face_distance_mm:"), std::string::npos);
+  EXPECT_EQ(toYaml(parsePipelineOptions(y, "roundtrip")), y);
+  std::string e = errorOf("crackmap:\n  draw: some\n");
+  EXPECT_NE(e.find("crackmap.draw"), std::string::npos) << e;
+  e = errorOf("crackmap:\n  face_normal_deg: 95\n");
+  EXPECT_NE(e.find("crackmap.face_normal_deg"), std::string::npos) << e;
+  e = errorOf("crackmap:\n  gird_mm: 5\n");
+  EXPECT_NE(e.find("crackmap.gird_mm"), std::string::npos) << e;
 }
 
 TEST(PipelineOptions, MissingFileIsNamed) {

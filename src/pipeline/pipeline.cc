@@ -1,5 +1,6 @@
 #include "pipeline/pipeline.h"
 
+#include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 #include <spdlog/spdlog.h>
 
@@ -8,6 +9,7 @@
 
 #include "core/atomic_file.h"
 #include "core/calibration.h"
+#include "core/output_frame.h"
 #include "pipeline/stage_context.h"
 #include "sim/scene_spec.h"
 #ifdef CRACKSCAN_PIPELINE_WITH_TORCH
@@ -39,8 +41,17 @@ class Runner {
     if (in_.from) validateResume(out_, from);
     manifest_ = in_.from ? Manifest::load(out_) : Manifest{};
     manifest_.clearFrom(from);
+    // Exports of stages that are not re-run keep the earlier frame (each file states its own).
+    const std::string old_frame = manifest_.inputs.is_object() ? manifest_.inputs.value("frame", std::string()) : "";
+    std::string kept;
+    if (stageFromString("fusion") < from) kept += " cloud.las";
+    if (stageFromString("measurement") < from) kept += " cracks.geojson";
+    if (in_.from && old_frame != in_.frame_file && !kept.empty())
+      warn(fmt::format("--frame '{}' differs from the earlier run's '{}': kept from the earlier run in its frame:{}",
+                       in_.frame_file, old_frame, kept));
     manifest_.inputs = {{"recording", in_.recording}, {"calibration", in_.calibration}, {"gt", in_.gt_dir},
-                        {"trajectory", in_.trajectory}, {"config", in_.config_file}, {"from", toString(from)}};
+                        {"trajectory", in_.trajectory}, {"config", in_.config_file}, {"frame", in_.frame_file},
+                        {"from", toString(from)}};
     writeFileAtomically(path(out_, "config.yaml"), toYaml(o_));
     calib_ = loadCalibration(in_.calibration);
     for (Stage s = from; s <= to; s = Stage(s.index() + 1)) {
@@ -73,11 +84,18 @@ class Runner {
     res_.cloud_ply = existing("cloud.ply");
     res_.cracks_json = existing("cracks.json");
     res_.cracks_csv = existing("cracks.csv");
+    res_.cloud_las = existing("cloud.las");
+    res_.cracks_geojson = existing("cracks.geojson");
     res_.report_html = existing("report.html");
     return res_;
   }
 
  private:
+  void warn(const std::string& w) {
+    spdlog::warn("{}", w);
+    res_.warnings.push_back(w);
+  }
+
   std::vector<StageTiming> timings() const {
     std::vector<StageTiming> v;
     const Stage from = in_.from.value_or(Stage(0));
@@ -154,6 +172,8 @@ RunResult runPipeline(const RunInputs& inputs, const PipelineOptions& options) {
   need(inputs.calibration, "--calib");
   if (needsRecording(inputs)) need(inputs.recording, "--recording");
   if (!inputs.trajectory.empty()) need(inputs.trajectory, "--trajectory");
+  // A bad frame file fails now, not after the odometry.
+  if (!inputs.frame_file.empty()) loadOutputFrame(inputs.frame_file);
   if (!inputs.gt_dir.empty() && !fs::is_directory(inputs.gt_dir))
     throw std::runtime_error("--gt " + inputs.gt_dir + ": not a folder");
   return Runner(inputs, options).run();

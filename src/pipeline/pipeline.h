@@ -26,11 +26,15 @@ struct RunInputs {
   std::optional<Stage> from;   ///< resume from this stage (earlier outputs must exist)
   std::optional<Stage> to;     ///< stop after this stage
   std::string config_file;     ///< recorded in the manifest and report
+  /// Optional --frame YAML (core/output_frame.h): the frame and units of the exports (cloud.las,
+  /// cracks.geojson); "" = world. The stage files stay in world.
+  std::string frame_file;
 };
 
 struct RunResult {
   std::vector<StageTiming> timings;  ///< every stage of this run (resumed ones with their old time)
   std::string cloud_ply, cracks_json, cracks_csv, report_html, timings_json;
+  std::string cloud_las, cracks_geojson;  ///< the exports in the --frame ("" when absent)
   nlohmann::json summary;            ///< headline figures (also in report.html)
   std::vector<std::string> warnings;
 };

@@ -5,9 +5,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cctype>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 #include <sstream>
+#include <stdexcept>
 
 namespace crackscan::pipeline {
 namespace {
@@ -50,6 +53,8 @@ pre{background:#fff;border:1px solid #ddd;padding:8px;font-size:.8em;max-height:
 .warn{color:#a04000}.muted{color:#777}.bad{color:#b00}
 details{margin:.4em 0}summary{cursor:pointer;color:#245}
 svg{background:#fff;border:1px solid #ddd}
+.crackmap{margin:0 0 16px;background:#fff;padding:6px;border:1px solid #ddd}
+.crackmap-svg{overflow:auto;max-width:100%}.crackmap-svg svg{max-width:100%;height:auto;border:0}
 )";
 
 void figuresTable(std::ostringstream& h, const std::vector<Figure>& figs) {
@@ -59,9 +64,9 @@ void figuresTable(std::ostringstream& h, const std::vector<Figure>& figs) {
   h << "</table>\n";
 }
 
-void imageFigure(std::ostringstream& h, const ReportImage& im, int max_width = 0) {
+void imageFigure(std::ostringstream& h, const ReportImage& im, int max_width = 0, const char* cls = nullptr) {
   if (im.image.empty()) return;
-  h << "<figure>";
+  h << "<figure" << (cls ? std::string(" class=\"") + cls + "\"" : std::string()) << ">";
   if (!im.title.empty()) h << "<figcaption><b>" << htmlEscape(im.title) << "</b></figcaption>";
   h << "<img alt=\"" << htmlEscape(im.title) << "\" src=\"" << pngDataUri(im.image) << "\"";
   if (max_width > 0) h << " style=\"width:" << std::min(max_width, im.image.cols * 2) << "px\"";
@@ -70,7 +75,53 @@ void imageFigure(std::ostringstream& h, const ReportImage& im, int max_width = 0
   h << "</figure>\n";
 }
 
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+/// Value of an attribute or url( ) starting at `i` (after the name): skips blanks, '=', '(' and a
+/// quote; returns the next 8 characters.
+std::string valueAt(const std::string& s, std::size_t i) {
+  while (i < s.size() && (std::isspace(static_cast<unsigned char>(s[i])) || s[i] == '=' || s[i] == '(' ||
+                          s[i] == '"' || s[i] == '\''))
+    ++i;
+  return s.substr(i, 8);
+}
+
 }  // namespace
+
+std::string inlineSvg(const std::string& text, const std::string& what) {
+  const std::size_t b = text.find("<svg");
+  const std::size_t e = text.rfind("</svg>");
+  if (b == std::string::npos || e == std::string::npos || e < b)
+    throw std::invalid_argument(what + ": no <svg> element");
+  std::string svg = text.substr(b, e + 6 - b);
+  const std::string l = lower(svg);
+  if (l.find("<script") != std::string::npos) throw std::invalid_argument(what + ": holds a <script>");
+  if (l.find("<foreignobject") != std::string::npos) throw std::invalid_argument(what + ": holds a <foreignObject>");
+  // Event handlers (onload=, onclick=, ...): " on" + letters + '=' inside a tag.
+  for (std::size_t i = l.find(" on"); i != std::string::npos; i = l.find(" on", i + 1)) {
+    std::size_t j = i + 3;
+    while (j < l.size() && std::isalpha(static_cast<unsigned char>(l[j]))) ++j;
+    while (j < l.size() && std::isspace(static_cast<unsigned char>(l[j]))) ++j;
+    if (j > i + 3 && j < l.size() && l[j] == '=' && l.rfind('<', i) != std::string::npos &&
+        (l.rfind('>', i) == std::string::npos || l.rfind('>', i) < l.rfind('<', i)))
+      throw std::invalid_argument(what + ": holds an event handler attribute near '" + svg.substr(i + 1, 16) + "'");
+  }
+  // References: only fragments (#id) and data: URIs stay inside the page.
+  for (const char* key : {"href", "url(", "@import"}) {
+    const std::size_t n = std::strlen(key);
+    for (std::size_t i = l.find(key); i != std::string::npos; i = l.find(key, i + n)) {
+      const std::string v = valueAt(l, i + n);
+      const bool attr = key[0] != 'h' || (i + n < l.size() && (l[i + n] == '=' || std::isspace(static_cast<unsigned char>(l[i + n]))));
+      if (!attr) continue;  // "href" inside a word
+      if (std::string(key) == "@import" || (v.rfind("#", 0) != 0 && v.rfind("data:", 0) != 0))
+        throw std::invalid_argument(what + ": external reference '" + svg.substr(i, 40) + "'");
+    }
+  }
+  return svg;
+}
 
 std::string htmlEscape(const std::string& s) {
   std::string o;
@@ -350,6 +401,21 @@ std::string renderReportHtml(const ReportData& d) {
     h << "</div>\n";
   }
 
+  // ---- 3D view and crack maps
+  ViewerHtml viewer;
+  if (d.viewer) {
+    viewer = renderViewerHtml(*d.viewer);
+    h << viewer.section;
+  }
+  if (!d.crack_maps.empty()) {
+    h << "<h2 id=\"crackmaps\">Crack maps</h2>\n<p class=\"muted\">Per face of the member, an elevation (unrolled for "
+         "cylinders and linings) with each crack in the colour and weight of its width class.</p>\n";
+    for (const auto& m : d.crack_maps)
+      h << "<figure class=\"crackmap\" id=\"crackmap-" << htmlEscape(m.name) << "\"><figcaption><b>" << htmlEscape(m.name)
+        << "</b>" << (m.caption.empty() ? "" : ": " + htmlEscape(m.caption)) << "</figcaption>\n<div class=\"crackmap-svg\">"
+        << m.svg << "</div></figure>\n";
+  }
+
   // ---- ground truth
   if (d.gt) {
     const ReportGt& g = *d.gt;
@@ -402,7 +468,8 @@ std::string renderReportHtml(const ReportData& d) {
     h << "</table>\n";
   }
   for (const auto& c : d.cracks) {
-    h << "<h3 id=\"crack" << c.id << "\">Crack #" << c.id << ": " << fmt(c.length_mm, 0) << " mm long, max "
+    // One section per crack; the 3D view's crack panel copies its plot (.wplot) and best crop.
+    h << "<section class=\"crack\" id=\"crack" << c.id << "\">\n<h3>Crack #" << c.id << ": " << fmt(c.length_mm, 0) << " mm long, max "
       << fmt(c.max_width_mm, 2) << " mm, mean " << fmt(c.mean_width_mm, 2) << " mm</h3>\n";
     PlotSpec p;
     p.x_label = "arc length s (mm)";
@@ -426,10 +493,11 @@ std::string renderReportHtml(const ReportData& d) {
       }
       p.series.push_back(r);
     }
-    h << svgPlot(p);
+    h << "<div class=\"wplot\">" << svgPlot(p) << "</div>\n";
     if (!c.crops.empty()) {
       h << "<div class=\"imgs crops\">\n";
-      for (const auto& im : c.crops) imageFigure(h, im);
+      for (std::size_t k = 0; k < c.crops.size(); ++k)
+        imageFigure(h, c.crops[k], 0, static_cast<int>(k) == c.best_crop ? "best" : nullptr);
       h << "</div>\n";
     }
     h << "<details><summary>" << c.stations.size() << " stations</summary>\n<table>\n"
@@ -441,7 +509,7 @@ std::string renderReportHtml(const ReportData& d) {
         << "</td><td>" << fmt(s.uncertainty_mm, 3) << "</td><td>" << s.views_used << " / " << s.views_seen
         << "</td><td>" << fmt(s.footprint_mm_per_px, 3) << "</td><td class=\"l\">" << htmlEscape(s.status)
         << "</td></tr>\n";
-    h << "</table>\n</details>\n";
+    h << "</table>\n</details>\n</section>\n";
   }
 
   // ---- timings and settings
@@ -461,7 +529,7 @@ std::string renderReportHtml(const ReportData& d) {
     h << "</ul>\n";
   }
   h << "<h2 id=\"settings\">Settings</h2>\n<pre>" << htmlEscape(d.settings_yaml) << "</pre>\n";
-  h << "</main>\n</body>\n</html>\n";
+  h << "</main>\n" << viewer.scripts << "</body>\n</html>\n";
   return h.str();
 }
 

@@ -1,7 +1,8 @@
 #pragma once
-// report.html: one self-contained page (images inlined as base64 PNG, plots as inline SVG, no
-// external scripts or style sheets). ReportData is plain data so the page can be generated and
-// tested without running the pipeline; pipeline.cc fills it from the stage outputs.
+// report.html: one self-contained page (images inlined as base64 PNG, plots and crack maps as
+// inline SVG, the 3D view's three.js and data as inline scripts; no external reference).
+// ReportData is plain data so the page can be generated and tested without running the pipeline;
+// the report stage (stages/report.cc) fills it from the stage outputs.
 #include <opencv2/core.hpp>
 
 #include <Eigen/Core>
@@ -11,6 +12,8 @@
 #include <string>
 #include <utility>
 #include <vector>
+
+#include "pipeline/report_viewer.h"
 
 namespace crackscan::pipeline {
 
@@ -54,6 +57,7 @@ struct ReportCrack {
   std::size_t stations_measured = 0, views = 0;
   std::vector<ReportStation> stations;
   std::vector<ReportImage> crops;  ///< image crops with mask overlay and measured edges
+  int best_crop = 0;               ///< index of the crop the 3D view's crack panel shows
   /// Reference widths along the crack (--gt): (s_mm of the matched station, reference width).
   std::vector<std::pair<double, double>> reference;
 };
@@ -87,12 +91,21 @@ struct StageTiming {
   std::string detail;
 };
 
+/// One face's crack map (07-measurement/crackmap_<face>.svg), inlined into the page.
+struct ReportCrackMap {
+  std::string name;     ///< face name
+  std::string svg;      ///< the SVG document's text (an XML prolog or doctype is dropped)
+  std::string caption;
+};
+
 struct ReportData {
   std::string title = "crackscan report";
   std::string created;                ///< date/time text
   std::vector<Figure> inputs;         ///< recording, calibration, ...
   std::vector<Figure> summary;        ///< headline figures
   std::vector<ReportImage> overview;  ///< cloud renderings
+  std::optional<ViewerData> viewer;   ///< the interactive 3D view (report_viewer.h)
+  std::vector<ReportCrackMap> crack_maps;
   std::vector<ReportCrack> cracks;
   std::optional<ReportGt> gt;
   std::vector<StageTiming> timings;
@@ -102,6 +115,12 @@ struct ReportData {
 
 /// The whole page.
 std::string renderReportHtml(const ReportData& data);
+
+/// The <svg ...>...</svg> element of an SVG document, ready to inline into HTML (prolog, doctype
+/// and comments before it dropped). Throws std::invalid_argument naming `what` when there is no
+/// <svg> element, or when it holds a script, an event handler or an external reference (the page
+/// must stay self-contained and inert).
+std::string inlineSvg(const std::string& svg_text, const std::string& what);
 
 /// Inline SVG line/scatter plot (no xmlns needed inside HTML; text escaped).
 std::string svgPlot(const PlotSpec& spec);

@@ -187,5 +187,52 @@ TEST(Report, OrthoRenderingShowsCracksInRed) {
   EXPECT_FALSE(renderCloudOrtho({}, {}, {}, OrthoView::kTop, 300).empty());
 }
 
+TEST(Report, InlineSvgKeepsTheElementAndRefusesActiveOrExternalContent) {
+  const std::string doc =
+      "<?xml version=\"1.0\"?>\n<!DOCTYPE svg PUBLIC \"-//W3C//DTD SVG 1.1//EN\" \"x.dtd\">\n"
+      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"10\" height=\"10\"><defs><marker id=\"m\"/></defs>"
+      "<path d=\"M0 0L9 9\" marker-end=\"url(#m)\" stroke=\"#d7191c\"/><text x=\"1\" y=\"9\">C1 0.3 mm</text></svg>\n";
+  const std::string svg = inlineSvg(doc, "crackmap_top.svg");
+  EXPECT_EQ(svg.rfind("<svg", 0), 0u);
+  EXPECT_EQ(svg.substr(svg.size() - 6), "</svg>");
+  EXPECT_EQ(svg.find("<?xml"), std::string::npos);
+  EXPECT_EQ(xmlProblem(svg), "");
+  EXPECT_NO_THROW(inlineSvg("<svg><image href=\"data:image/png;base64,AAAA\"/></svg>", "a"));
+  auto refuses = [](const std::string& text, const std::string& why) {
+    try {
+      inlineSvg(text, "face.svg");
+      ADD_FAILURE() << "accepted: " << text;
+    } catch (const std::invalid_argument& e) {
+      const std::string m = e.what();
+      EXPECT_EQ(m.rfind("face.svg: ", 0), 0u) << m;
+      EXPECT_NE(m.find(why), std::string::npos) << m;
+    }
+  };
+  refuses("<p>no svg here</p>", "no <svg> element");
+  refuses("<svg><script>alert(1)</script></svg>", "<script>");
+  refuses("<svg><rect onclick=\"x()\" width=\"1\"/></svg>", "event handler");
+  refuses("<svg><image href=\"http://example.org/a.png\"/></svg>", "external reference");
+  refuses("<svg><use xlink:href=\"other.svg#a\"/></svg>", "external reference");
+  refuses("<svg><rect style=\"fill:url(http://x/y)\"/></svg>", "external reference");
+  // Words that merely contain "on" or "href" are text, not attributes.
+  EXPECT_NO_THROW(inlineSvg("<svg><text>crack on top face, hrefs</text></svg>", "b"));
+}
+
+TEST(Report, CrackMapsSectionOnlyWhenThereAreMaps) {
+  ReportData d = tinyReport();
+  EXPECT_EQ(renderReportHtml(d).find("id=\"crackmaps\""), std::string::npos);
+  d.crack_maps.push_back({"top", "<svg width=\"20\" height=\"10\"><path d=\"M0 0L20 10\" stroke=\"#000\"/></svg>",
+                          "cracks 2"});
+  d.crack_maps.push_back({"soffit <b>", "<svg width=\"20\" height=\"10\"></svg>", ""});
+  const std::string h = renderReportHtml(d);
+  const std::size_t sec = h.find("<h2 id=\"crackmaps\">Crack maps</h2>");
+  ASSERT_NE(sec, std::string::npos);
+  EXPECT_LT(sec, h.find("id=\"cracks\""));  // before the crack inventory
+  EXPECT_NE(h.find("id=\"crackmap-top\""), std::string::npos);
+  EXPECT_NE(h.find("<b>top</b>: cracks 2"), std::string::npos);
+  EXPECT_NE(h.find("soffit &lt;b&gt;"), std::string::npos);  // the name is escaped
+  EXPECT_EQ(svgBlocks(h).size(), 4u);                         // 2 maps + width plot + timing bars
+}
+
 }  // namespace
 }  // namespace crackscan::pipeline

@@ -1,5 +1,7 @@
 #include "pipeline/stage_context.h"
 
+#include "core/json_file.h"
+
 #include <opencv2/imgcodecs.hpp>
 #include <spdlog/spdlog.h>
 
@@ -20,6 +22,14 @@ std::string StageContext::own(const std::string& name) const { return path(stage
 
 Trajectory StageContext::trajectory() const { return io::readTum(file("odometry/trajectory_imu.tum")); }
 
+RunFrames StageContext::frames() const {
+  RunFrames f;
+  if (!inputs.frame_file.empty()) f.exports = loadOutputFrame(inputs.frame_file);
+  const std::string kf = file("keyframes/keyframes.json");
+  if (fs::exists(kf)) f.T_firstcamera_world = firstCameraFromKeyframesJson(kf);
+  return f;
+}
+
 void StageContext::warn(const std::string& w) const {
   spdlog::warn("{}", w);
   result.warnings.push_back(w);
@@ -36,14 +46,6 @@ cv::Mat readImageOrThrow(const std::string& p, int flags) {
   return m;
 }
 
-nlohmann::json readJson(const std::string& p) {
-  std::ifstream in(p);
-  if (!in) throw std::runtime_error(p + ": cannot open");
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const std::exception& e) {
-    throw std::runtime_error(p + ": not valid JSON (" + e.what() + ")");
-  }
-}
+nlohmann::json readJson(const std::string& p) { return readJsonFile(p); }
 
 }  // namespace crackscan::pipeline

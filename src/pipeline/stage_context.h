@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/calibration.h"
+#include "core/output_frame.h"
 #include "core/pose.h"
 #include "pipeline/options.h"
 #include "pipeline/pipeline.h"
@@ -35,6 +36,9 @@ struct StageContext {
   std::string own(const std::string& name) const;
   /// The odometry stage's T_world_imu.
   Trajectory trajectory() const;
+  /// The export frame (--frame, else world) and the first keyframe's camera (03-keyframes), for
+  /// the frame statements of the outputs (core/output_frame.h).
+  RunFrames frames() const;
   /// Logs and collects a warning (report, timings.json).
   void warn(const std::string& w) const;
 };

@@ -65,7 +65,7 @@ TEST(StageTable, OrderFoldersAndFilesAreToday) {
   EXPECT_THROW(stageFile("fused.ply"), std::invalid_argument);
   // The --print-config sections, in the table's order.
   EXPECT_EQ(optionSections(), (std::vector<std::string>{"odometry", "cleaning", "keyframes", "segmentation", "refinement",
-                                                        "fusion", "measurement", "inventory", "report"}));
+                                                        "fusion", "measurement", "inventory", "crackmap", "report"}));
 }
 
 TEST(StageTable, PrintConfigListsTheTablesSectionsInOrder) {

@@ -306,6 +306,79 @@ double distanceToFace(const Prim& P, const Vec3& q, int f) {
   return std::hypot(q.z() - zc, std::max(0.0, rho - P.r));
 }
 
+/// Walks `length_mm` on the host's surface from p0 (normal n0) along the tangent t0 in 1 mm steps:
+/// each step is snapped back onto the surface and the direction carried over to the new normal
+/// (parallel transport: rotated about the edge where the walk crosses one). Stops early where
+/// the surface ends. Returns the points after p0 and their normals.
+void walkOnSurface(const Scene& scene, const Prim& P, int host, Vec3 p, Vec3 n, Vec3 t, double length_mm,
+                   std::vector<Vec3>* pts, std::vector<Vec3>* normals) {
+  t = (t - t.dot(n) * n);
+  if (t.norm() < 1e-9) return;
+  t.normalize();
+  double walked = 0;
+  int stuck = 0;
+  while (walked < length_mm - 1e-6 && stuck < 4) {
+    const double h = std::min(kDrapeStepMm, length_mm - walked) * 1e-3;
+    int face = 0;
+    const Vec3 p1 = scene.closestSurfacePoint(host, p + h * t, &face);
+    const Vec3 n1 = P.R_world_local * normalLocal(P, P.R_local_world * p1 + P.t_local_world, face);
+    if ((n1 - n).norm() > 1e-12) t = Eigen::Quaterniond::FromTwoVectors(n, n1) * t;
+    t = t - t.dot(n1) * n1;
+    if (t.norm() < 1e-9) return;
+    t.normalize();
+    n = n1;
+    const double d = (p1 - p).norm();
+    if (d < 0.2 * h) {  // at an edge: the turned direction leads onto the next face
+      ++stuck;
+      continue;
+    }
+    stuck = 0;
+    walked += d * 1000.0;
+    p = p1;
+    pts->push_back(p1);
+    normals->push_back(n1);
+  }
+}
+
+/// Continues a draped line beyond its first and last point along the surface (crack growth), with
+/// the end's width and depth, in the direction of its last ~15 mm.
+void extendDraped(const Scene& scene, const Prim& P, int host, double start_mm, double end_mm, CrackGeometry& g) {
+  if (g.points.size() < 2 || (start_mm <= 0 && end_mm <= 0)) return;
+  auto direction = [&](bool at_start) {
+    const std::size_t n = g.points.size();
+    const double L = g.length_mm();
+    std::size_t j = at_start ? 0 : n - 1;
+    if (at_start) {
+      while (j + 1 < n && g.arc_mm[j] < std::min(15.0, 0.5 * L)) ++j;
+      return Vec3(g.points[0] - g.points[j]);
+    }
+    while (j > 0 && g.arc_mm[j] > L - std::min(15.0, 0.5 * L)) --j;
+    return Vec3(g.points[n - 1] - g.points[j]);
+  };
+  std::vector<Vec3> ps, ns, pe, ne;
+  if (start_mm > 0) walkOnSurface(scene, P, host, g.points.front(), g.normals.front(), direction(true), start_mm, &ps, &ns);
+  if (end_mm > 0) walkOnSurface(scene, P, host, g.points.back(), g.normals.back(), direction(false), end_mm, &pe, &ne);
+  CrackGeometry out = g;
+  out.points.clear();
+  out.normals.clear();
+  out.width_mm.clear();
+  out.depth_mm.clear();
+  out.arc_mm.clear();
+  auto add = [&](const Vec3& p, const Vec3& n, double w, double d) {
+    out.arc_mm.push_back(out.points.empty() ? 0.0 : out.arc_mm.back() + (p - out.points.back()).norm() * 1000.0);
+    out.points.push_back(p);
+    out.normals.push_back(n);
+    out.width_mm.push_back(w);
+    out.depth_mm.push_back(d);
+  };
+  for (std::size_t i = ps.size(); i-- > 0;) add(ps[i], ns[i], g.width_mm.front(), g.depth_mm.front());
+  for (std::size_t i = 0; i < g.points.size(); ++i) add(g.points[i], g.normals[i], g.width_mm[i], g.depth_mm[i]);
+  out.extension_start_mm = out.arc_mm[ps.size()];
+  for (std::size_t i = 0; i < pe.size(); ++i) add(pe[i], ne[i], g.width_mm.back(), g.depth_mm.back());
+  out.extension_end_mm = out.arc_mm.back() - out.arc_mm[ps.size() + g.points.size() - 1];
+  g = std::move(out);
+}
+
 /// Drapes a raw polyline onto the host: resample, meander sideways, snap, split across edges.
 CrackGeometry drape(const Scene& scene, const Scene::Impl& impl, int host, const std::vector<Vec3>& pts,
                     const std::vector<double>& width, const std::vector<double>& depth, double meander_mm,
@@ -412,6 +485,7 @@ Scene::Scene(std::shared_ptr<const SceneSpec> spec) : spec_(std::move(spec)) {
     const auto& k = spec_->cracks[i];
     CrackGeometry g = drape(*this, *impl, k.host, k.points, k.width_mm, k.depth_mm, k.meander_mm,
                             k.meander_wavelength_mm, hashCombine(spec_->geometry_seed, 1000 + i));
+    extendDraped(*this, impl->prims[k.host], k.host, k.extend_start_mm, k.extend_end_mm, g);
     g.id = static_cast<int>(i);
     g.name = k.name;
     for (std::size_t j = 0; j + 1 < g.points.size(); ++j) {
@@ -566,6 +640,18 @@ Vec3 Scene::closestSurfacePoint(int primitive, const Vec3& p, int* face) const {
   const Vec3 q = closestLocal(P, P.R_local_world * p + P.t_local_world, &f);
   if (face) *face = f;
   return P.R_world_local * (q - P.t_local_world);
+}
+
+std::vector<Vec3> Scene::walkOnSurface(int primitive, const Vec3& p, const Vec3& direction, double length_mm,
+                                       std::vector<Vec3>* normals) const {
+  const Prim& P = impl_->prims.at(primitive);
+  int face = 0;
+  const Vec3 p0 = closestSurfacePoint(primitive, p, &face);
+  const Vec3 n0 = P.R_world_local * normalLocal(P, P.R_local_world * p0 + P.t_local_world, face);
+  std::vector<Vec3> pts, ns;
+  sim::walkOnSurface(*this, P, primitive, p0, n0, direction, length_mm, &pts, &ns);
+  if (normals) *normals = std::move(ns);
+  return pts;
 }
 
 namespace {

@@ -112,6 +112,9 @@ struct CrackGeometry {
   std::vector<double> width_mm;    ///< true width at each point
   std::vector<double> depth_mm;
   std::vector<double> arc_mm;      ///< arc length from the first point
+  /// [mm] growth drawn along the surface before the first / after the last point of the spec's
+  /// line (CrackSpec::extend_*); shorter than asked where the surface ends (an open edge).
+  double extension_start_mm = 0, extension_end_mm = 0;
   double length_mm() const { return arc_mm.empty() ? 0.0 : arc_mm.back(); }
 };
 
@@ -135,6 +138,12 @@ class Scene {
   double signedDistanceToCrack(const Vec3& p, int id) const;
   /// Closest point on primitive `i`'s surface to p (cracks are draped with it).
   Vec3 closestSurfacePoint(int primitive, const Vec3& p, int* face = nullptr) const;
+  /// Walks `length_mm` on primitive `i`'s surface from p (snapped first) along `direction`
+  /// (projected onto the tangent plane), carried over edges onto the next face, in 1 mm steps.
+  /// Returns the points after the start (the walk ends early where the surface does); their
+  /// outward normals in *normals when given. Used to grow cracks and to place new ones (epochs).
+  std::vector<Vec3> walkOnSurface(int primitive, const Vec3& p, const Vec3& direction, double length_mm,
+                                  std::vector<Vec3>* normals = nullptr) const;
 
   struct Impl;
 

@@ -318,7 +318,8 @@ PrimitiveSpec parsePrimitive(const YAML::Node& n, const Ctx& c, const std::strin
 }
 
 CrackSpec parseCrack(const YAML::Node& n, const Ctx& c, const std::string& w, const std::map<std::string, int>& prims) {
-  c.allowOnly(n, w, {"name", "host", "points", "width_mm", "depth_mm", "meander_mm", "meander_wavelength_mm"});
+  c.allowOnly(n, w, {"name", "host", "points", "width_mm", "depth_mm", "meander_mm", "meander_wavelength_mm",
+                     "extend_start_mm", "extend_end_mm"});
   auto f = [&](const char* k) { return Ctx::join(w, k); };
   CrackSpec k;
   k.name = n["name"] ? c.str(n["name"], f("name")) : w;
@@ -340,6 +341,10 @@ CrackSpec parseCrack(const YAML::Node& n, const Ctx& c, const std::string& w, co
   if (n["meander_wavelength_mm"]) k.meander_wavelength_mm = c.num(n["meander_wavelength_mm"], f("meander_wavelength_mm"));
   if (k.meander_mm < 0) c.fail(f("meander_mm"), "must not be negative");
   if (!(k.meander_wavelength_mm > 0)) c.fail(f("meander_wavelength_mm"), "must be positive");
+  if (n["extend_start_mm"]) k.extend_start_mm = c.num(n["extend_start_mm"], f("extend_start_mm"));
+  if (n["extend_end_mm"]) k.extend_end_mm = c.num(n["extend_end_mm"], f("extend_end_mm"));
+  if (!(k.extend_start_mm >= 0 && k.extend_start_mm <= 5000)) c.fail(f("extend_start_mm"), "must be in [0, 5000] mm");
+  if (!(k.extend_end_mm >= 0 && k.extend_end_mm <= 5000)) c.fail(f("extend_end_mm"), "must be in [0, 5000] mm");
   return k;
 }
 
@@ -383,10 +388,90 @@ DistractorSpec parseDistractor(const YAML::Node& n, const Ctx& c, const std::str
   return d;
 }
 
+std::vector<std::string> names(const YAML::Node& n, const Ctx& c, const std::string& field) {
+  if (!n.IsSequence()) c.fail(field, "expected a list of names");
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < n.size(); ++i) out.push_back(c.str(n[i], field + "[" + std::to_string(i) + "]"));
+  return out;
+}
+
+/// `epochs`: per epoch the crack changes, new and removed cracks and look-alikes. Crack and
+/// look-alike names must exist at that epoch (the scene's, or added by an earlier epoch).
+std::vector<EpochSpec> parseEpochs(const YAML::Node& list, const Ctx& c, const SceneSpec& s,
+                                   const std::map<std::string, int>& prims) {
+  if (!list.IsSequence()) c.fail("epochs", "expected a list of epochs");
+  std::set<std::string> cracks, distractors;
+  for (const auto& k : s.cracks) cracks.insert(k.name);
+  for (const auto& d : s.distractors) distractors.insert(d.name);
+  std::vector<EpochSpec> out;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const std::string w = "epochs[" + std::to_string(i) + "]";
+    const YAML::Node& n = list[i];
+    c.allowOnly(n, w, {"epoch", "cracks", "new_cracks", "removed_cracks", "new_distractors", "removed_distractors"});
+    EpochSpec e;
+    if (!n["epoch"]) c.fail(w + ".epoch", "missing (1, 2, ...)");
+    e.epoch = c.integer(n["epoch"], w + ".epoch");
+    const int expected = out.empty() ? 1 : out.back().epoch + 1;
+    if (e.epoch != expected)
+      c.fail(w + ".epoch", "epochs must be listed in order from 1: expected " + std::to_string(expected) + ", got " +
+                               std::to_string(e.epoch));
+    if (n["removed_cracks"]) e.removed_cracks = names(n["removed_cracks"], c, w + ".removed_cracks");
+    for (std::size_t j = 0; j < e.removed_cracks.size(); ++j)
+      if (!cracks.erase(e.removed_cracks[j]))
+        c.fail(w + ".removed_cracks[" + std::to_string(j) + "]", "no crack '" + e.removed_cracks[j] + "' at this epoch");
+    if (n["cracks"]) {
+      if (!n["cracks"].IsSequence()) c.fail(w + ".cracks", "expected a list of crack changes");
+      for (std::size_t j = 0; j < n["cracks"].size(); ++j) {
+        const std::string wj = w + ".cracks[" + std::to_string(j) + "]";
+        const YAML::Node& m = n["cracks"][j];
+        c.allowOnly(m, wj, {"crack", "width_scale", "width_add_mm", "extend_start_mm", "extend_end_mm"});
+        CrackChangeSpec ch;
+        if (!m["crack"]) c.fail(wj + ".crack", "missing (name of the crack)");
+        ch.crack = c.str(m["crack"], wj + ".crack");
+        if (!cracks.count(ch.crack)) c.fail(wj + ".crack", "no crack '" + ch.crack + "' at this epoch");
+        if (m["width_scale"]) ch.width_scale = c.num(m["width_scale"], wj + ".width_scale");
+        if (m["width_add_mm"]) ch.width_add_mm = c.num(m["width_add_mm"], wj + ".width_add_mm");
+        if (m["extend_start_mm"]) ch.extend_start_mm = c.num(m["extend_start_mm"], wj + ".extend_start_mm");
+        if (m["extend_end_mm"]) ch.extend_end_mm = c.num(m["extend_end_mm"], wj + ".extend_end_mm");
+        if (!(ch.width_scale > 0)) c.fail(wj + ".width_scale", "must be positive");
+        if (!(ch.width_add_mm >= -50 && ch.width_add_mm <= 50)) c.fail(wj + ".width_add_mm", "must be in [-50, 50] mm");
+        if (!(ch.extend_start_mm >= 0 && ch.extend_start_mm <= 5000))
+          c.fail(wj + ".extend_start_mm", "must be in [0, 5000] mm");
+        if (!(ch.extend_end_mm >= 0 && ch.extend_end_mm <= 5000)) c.fail(wj + ".extend_end_mm", "must be in [0, 5000] mm");
+        e.cracks.push_back(ch);
+      }
+    }
+    if (n["new_cracks"]) {
+      if (!n["new_cracks"].IsSequence()) c.fail(w + ".new_cracks", "expected a list of cracks");
+      for (std::size_t j = 0; j < n["new_cracks"].size(); ++j) {
+        const std::string wj = w + ".new_cracks[" + std::to_string(j) + "]";
+        e.new_cracks.push_back(parseCrack(n["new_cracks"][j], c, wj, prims));
+        if (!cracks.insert(e.new_cracks.back().name).second)
+          c.fail(wj + ".name", "a crack '" + e.new_cracks.back().name + "' exists already");
+      }
+    }
+    if (n["removed_distractors"]) e.removed_distractors = names(n["removed_distractors"], c, w + ".removed_distractors");
+    for (std::size_t j = 0; j < e.removed_distractors.size(); ++j)
+      if (!distractors.erase(e.removed_distractors[j]))
+        c.fail(w + ".removed_distractors[" + std::to_string(j) + "]",
+               "no look-alike '" + e.removed_distractors[j] + "' at this epoch");
+    if (n["new_distractors"]) {
+      if (!n["new_distractors"].IsSequence()) c.fail(w + ".new_distractors", "expected a list of look-alikes");
+      for (std::size_t j = 0; j < n["new_distractors"].size(); ++j) {
+        const std::string wj = w + ".new_distractors[" + std::to_string(j) + "]";
+        e.new_distractors.push_back(parseDistractor(n["new_distractors"][j], c, wj, prims));
+        distractors.insert(e.new_distractors.back().name);
+      }
+    }
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
 SceneSpec parseRoot(const YAML::Node& root, const Ctx& c) {
   c.allowOnly(root, "",
               {"name", "geometry_seed", "rig", "trajectory", "light", "materials", "primitives", "cracks",
-               "distractors"});
+               "distractors", "epochs"});
   SceneSpec s;
   s.name = root["name"] ? c.str(root["name"], "name") : fs::path(c.origin).stem().string();
   if (root["geometry_seed"]) s.geometry_seed = static_cast<std::uint64_t>(c.integer(root["geometry_seed"], "geometry_seed"));
@@ -432,6 +517,7 @@ SceneSpec parseRoot(const YAML::Node& root, const Ctx& c) {
       s.distractors.push_back(
           parseDistractor(root["distractors"][i], c, "distractors[" + std::to_string(i) + "]", prims));
   }
+  if (root["epochs"]) s.epochs = parseEpochs(root["epochs"], c, s, prims);
   return s;
 }
 
@@ -461,6 +547,23 @@ void SceneSpec::check() const {
     if (k.depth_mm.size() != k.points.size()) bad(w + ".depth_mm", "needs one value per point");
     for (double x : k.width_mm)
       if (!(x > 0)) bad(w + ".width_mm", "must be positive");
+    if (!(k.extend_start_mm >= 0)) bad(w + ".extend_start_mm", "must not be negative");
+    if (!(k.extend_end_mm >= 0)) bad(w + ".extend_end_mm", "must not be negative");
+  }
+  for (std::size_t i = 0; i < epochs.size(); ++i) {
+    const std::string w = "epochs[" + std::to_string(i) + "]";
+    if (epochs[i].epoch != static_cast<int>(i) + 1) bad(w + ".epoch", "epochs must be numbered 1, 2, ... in order");
+    for (std::size_t j = 0; j < epochs[i].new_cracks.size(); ++j) {
+      const auto& k = epochs[i].new_cracks[j];
+      const std::string wj = w + ".new_cracks[" + std::to_string(j) + "]";
+      if (k.host < 0 || k.host >= static_cast<int>(primitives.size())) bad(wj + ".host", "index out of range");
+      if (k.points.size() < 2 || k.width_mm.size() != k.points.size() || k.depth_mm.size() != k.points.size())
+        bad(wj + ".points", "needs at least 2 points and one width and depth per point");
+    }
+    for (std::size_t j = 0; j < epochs[i].new_distractors.size(); ++j)
+      if (epochs[i].new_distractors[j].host < 0 ||
+          epochs[i].new_distractors[j].host >= static_cast<int>(primitives.size()))
+        bad(w + ".new_distractors[" + std::to_string(j) + "].host", "index out of range");
   }
   for (std::size_t i = 0; i < distractors.size(); ++i) {
     const auto& d = distractors[i];

@@ -60,6 +60,10 @@ struct CrackSpec {
   std::vector<double> depth_mm;     ///< per vertex
   double meander_mm = 0.0;          ///< [mm] amplitude of the procedural meander (0 = straight)
   double meander_wavelength_mm = 60.0;  ///< [mm]
+  /// [mm] growth beyond the first / last point: the draped line is continued along the surface
+  /// (across edges) with the end's width and depth; the rest of the line is unchanged (epochs).
+  double extend_start_mm = 0.0;
+  double extend_end_mm = 0.0;
 };
 
 enum class DistractorType { kJoint, kPen, kShadow, kMarker };
@@ -86,6 +90,26 @@ struct LightSpec {
   double exposure = 0.75;            ///< linear gain before the sRGB curve
 };
 
+/// One crack's change in an epoch, relative to the epoch before (docs/scene-format.md, `epochs`).
+struct CrackChangeSpec {
+  std::string crack;             ///< name of a crack of the scene or of an earlier epoch's new crack
+  double width_scale = 1.0;      ///< [-] multiplies the width (and the depth) along the crack
+  double width_add_mm = 0.0;     ///< [mm] then added to the width (depth kept in proportion)
+  double extend_start_mm = 0.0;  ///< [mm] growth beyond the first point, along the surface
+  double extend_end_mm = 0.0;    ///< [mm] growth beyond the last point
+};
+
+/// What changes on the member from epoch K-1 to epoch K (a later inspection of the same member).
+/// Epochs not listed in SceneSpec::epochs are drawn with the defaults of sim/epoch.h.
+struct EpochSpec {
+  int epoch = 1;                                 ///< K >= 1 (epoch 0 is the scene as written)
+  std::vector<CrackChangeSpec> cracks;           ///< cracks not listed are unchanged
+  std::vector<CrackSpec> new_cracks;             ///< cracks that appear in this epoch
+  std::vector<std::string> removed_cracks;       ///< cracks repaired before this epoch (not seen any more)
+  std::vector<DistractorSpec> new_distractors;   ///< look-alikes that appear (pen lines, chalk, ...)
+  std::vector<std::string> removed_distractors;  ///< look-alikes gone (by name)
+};
+
 struct SceneSpec {
   std::string name;
   std::string source_path;  ///< YAML file it was read from ("" when built in code)
@@ -97,6 +121,7 @@ struct SceneSpec {
   std::vector<PrimitiveSpec> primitives;
   std::vector<CrackSpec> cracks;
   std::vector<DistractorSpec> distractors;
+  std::vector<EpochSpec> epochs;  ///< later inspections (sim/epoch.h); empty: defaults are drawn
 
   /// Throws std::invalid_argument naming the bad field (e.g. "cracks[2].width_mm").
   void check() const;

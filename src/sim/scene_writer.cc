@@ -221,36 +221,65 @@ std::string sceneSpecToYaml(const SceneSpec& s) {
     o << "}\n";
   }
 
-  if (!s.cracks.empty()) o << "\ncracks:\n";
-  for (std::size_t i = 0; i < s.cracks.size(); ++i) {
-    const auto& k = s.cracks[i];
-    const std::string w = "cracks[" + std::to_string(i) + "]";
-    o << "  - name: " << str(k.name) << "\n"
-      << "    host: " << nameOf(k.host, (w + ".host").c_str()) << "\n"
-      << "    points: " << points(k.points) << "\n"
-      << "    width_mm: " << list(k.width_mm) << "\n"
-      << "    depth_mm: " << list(k.depth_mm) << "\n"
-      << "    meander_mm: " << num(k.meander_mm) << "\n"
-      << "    meander_wavelength_mm: " << num(k.meander_wavelength_mm) << "\n";
-  }
-
-  if (!s.distractors.empty()) o << "\ndistractors:\n";
-  for (std::size_t i = 0; i < s.distractors.size(); ++i) {
-    const auto& d = s.distractors[i];
-    const std::string w = "distractors[" + std::to_string(i) + "]";
-    o << "  - {name: " << str(d.name) << ", type: " << distractorType(d.type)
+  // `pad` indents the block (epochs nest the same lists two levels deeper).
+  auto writeCrack = [&](const CrackSpec& k, const std::string& w, const std::string& pad) {
+    o << pad << "- name: " << str(k.name) << "\n"
+      << pad << "  host: " << nameOf(k.host, (w + ".host").c_str()) << "\n"
+      << pad << "  points: " << points(k.points) << "\n"
+      << pad << "  width_mm: " << list(k.width_mm) << "\n"
+      << pad << "  depth_mm: " << list(k.depth_mm) << "\n"
+      << pad << "  meander_mm: " << num(k.meander_mm) << "\n"
+      << pad << "  meander_wavelength_mm: " << num(k.meander_wavelength_mm) << "\n";
+    // Written only when set, so scenes without growth keep their text.
+    if (k.extend_start_mm != 0) o << pad << "  extend_start_mm: " << num(k.extend_start_mm) << "\n";
+    if (k.extend_end_mm != 0) o << pad << "  extend_end_mm: " << num(k.extend_end_mm) << "\n";
+  };
+  auto writeDistractor = [&](const DistractorSpec& d, const std::string& w, const std::string& pad) {
+    o << pad << "- {name: " << str(d.name) << ", type: " << distractorType(d.type)
       << ", host: " << nameOf(d.host, (w + ".host").c_str());
     if (d.type == DistractorType::kMarker) {
       if (d.points.empty()) throw std::invalid_argument(w + ".points: a marker needs its centre");
       o << ", center: " << vec(d.points[0]) << ", diameter_mm: " << num(d.width_mm);
     } else {
-      o << ",\n     points: " << points(d.points) << ",\n     width_mm: " << num(d.width_mm);
+      o << ",\n" << pad << "   points: " << points(d.points) << ",\n" << pad << "   width_mm: " << num(d.width_mm);
     }
     o << ", depth_mm: " << num(d.depth_mm) << ", color: " << vec(d.color_rgb) << ", darkening: " << num(d.darkening);
     // Lines keep -1 = "the host material's reflectivity" by leaving the key out (the loader's default).
     if (!(d.type != DistractorType::kMarker && d.lidar_reflectivity == -1))
       o << ", lidar_reflectivity: " << num(d.lidar_reflectivity);
     o << "}\n";
+  };
+  auto names = [&](const std::vector<std::string>& v) {
+    std::string t = "[";
+    for (std::size_t i = 0; i < v.size(); ++i) t += (i ? ", " : "") + str(v[i]);
+    return t + "]";
+  };
+
+  if (!s.cracks.empty()) o << "\ncracks:\n";
+  for (std::size_t i = 0; i < s.cracks.size(); ++i) writeCrack(s.cracks[i], "cracks[" + std::to_string(i) + "]", "  ");
+
+  if (!s.distractors.empty()) o << "\ndistractors:\n";
+  for (std::size_t i = 0; i < s.distractors.size(); ++i)
+    writeDistractor(s.distractors[i], "distractors[" + std::to_string(i) + "]", "  ");
+
+  if (!s.epochs.empty()) o << "\nepochs:\n";
+  for (std::size_t i = 0; i < s.epochs.size(); ++i) {
+    const EpochSpec& e = s.epochs[i];
+    const std::string w = "epochs[" + std::to_string(i) + "]";
+    o << "  - epoch: " << e.epoch << "\n";
+    if (!e.cracks.empty()) o << "    cracks:\n";
+    for (const auto& c : e.cracks)
+      o << "      - {crack: " << str(c.crack) << ", width_scale: " << num(c.width_scale)
+        << ", width_add_mm: " << num(c.width_add_mm) << ", extend_start_mm: " << num(c.extend_start_mm)
+        << ", extend_end_mm: " << num(c.extend_end_mm) << "}\n";
+    if (!e.removed_cracks.empty()) o << "    removed_cracks: " << names(e.removed_cracks) << "\n";
+    if (!e.new_cracks.empty()) o << "    new_cracks:\n";
+    for (std::size_t j = 0; j < e.new_cracks.size(); ++j)
+      writeCrack(e.new_cracks[j], w + ".new_cracks[" + std::to_string(j) + "]", "      ");
+    if (!e.removed_distractors.empty()) o << "    removed_distractors: " << names(e.removed_distractors) << "\n";
+    if (!e.new_distractors.empty()) o << "    new_distractors:\n";
+    for (std::size_t j = 0; j < e.new_distractors.size(); ++j)
+      writeDistractor(e.new_distractors[j], w + ".new_distractors[" + std::to_string(j) + "]", "      ");
   }
   return o.str();
 }

@@ -1,4 +1,5 @@
-// Colour and crack-label fusion of the keyframes onto the cleaned cloud -> fused.ply (+ cloud.ply).
+// Colour and crack-label fusion of the keyframes onto the cleaned cloud -> fused.ply (+ cloud.ply,
+// cloud.las in the export frame).
 #include "pipeline/stages/fusion.h"
 
 #include <fmt/format.h>
@@ -6,6 +7,7 @@
 #include "core/calibration.h"
 #include "core/progress.h"
 #include "fusion/driver.h"
+#include "io/las.h"
 #include "io/ply.h"
 #include "pipeline/stage_context.h"
 
@@ -29,10 +31,17 @@ void run(StageContext& ctx) {
   const io::PointCloud outc = fusion::toPointCloud(cloud.xyz, run.result);
   io::writePly(ctx.own("fused.ply"), outc);
   fusion::writeImagesJson(run, ctx.own("images.json"));
-  io::writePly(ctx.path("cloud.ply"), outc);
+  const RunFrames frames = ctx.frames();
+  io::writePly(ctx.path("cloud.ply"), outc, io::PlyFormat::kBinaryLittleEndian,
+               {"frame " + frameStatementJson(frames, false).dump()});
+  const io::LasExport las = io::lasExport(outc, frames);
+  const io::LasWriteResult lw = io::writeLas(ctx.path("cloud.las"), las.cloud, las.options);
+  if (lw.skipped_non_finite)
+    ctx.warn(fmt::format("fusion: cloud.las: {} points with non-finite positions left out", lw.skipped_non_finite));
   const auto& fr = run.result;
   ctx.record.summary = {{"points", fr.points}, {"observed", fr.observed_points}, {"crack_points", fr.crack_points},
                         {"views", run.fused}, {"back_face_culling", fr.back_face_culling},
+                        {"las_points", lw.points}, {"export_frame", frames.exports.name},
                         {"back_facing_rejected", fr.back_facing}, {"normals_towards_sensor", run.normals_towards_sensor},
                         {"detail", fmt::format("{} views onto {} points: {:.1f} % observed, {} crack points{}", run.fused,
                                                fr.points, fr.points ? 100.0 * fr.observed_points / fr.points : 0.0,
@@ -46,7 +55,7 @@ StageDef fusionStage() {
   return {"fusion", "06-fusion",
           {"odometry/trajectory_imu.tum", "cleaning/cloud_clean.ply", "keyframes/keyframes.json", "keyframes/images",
            "refinement/masks", "keyframes/calibration.yaml"},
-          {"fused.ply", "images.json"}, {"cloud.ply"}, {"fusion"}, run};
+          {"fused.ply", "images.json"}, {"cloud.ply", "cloud.las"}, {"fusion"}, run};
 }
 
 }  // namespace crackscan::pipeline

@@ -1,6 +1,7 @@
-// report.html (pipeline/report.h renders it): cloud overviews, the crack inventory with image
-// crops per station, and with --gt the evaluation against the simulator's ground truth
-// (08-report/eval.json): widths (table 6), odometry, 2D masks and 3D crack points.
+// report.html (pipeline/report.h renders it): cloud overviews, the interactive 3D view
+// (report_viewer.h), the crack maps of the measurement stage when it wrote them, the crack
+// inventory with image crops per station, and with --gt the evaluation against the simulator's
+// ground truth (08-report/eval.json): widths (table 6), odometry, 2D masks and 3D crack points.
 #include "pipeline/stages/report.h"
 
 #include <fmt/format.h>
@@ -12,6 +13,8 @@
 #include <array>
 #include <ctime>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <memory>
@@ -125,6 +128,147 @@ cv::Mat stationCrop(const cv::Mat& image, const cv::Mat& mask, const measure::St
   cv::circle(c, P(v.edge_right_px), 3, {0, 220, 0}, -1, cv::LINE_AA);
   cv::circle(c, P(v.pixel), 2, {255, 80, 0}, -1, cv::LINE_AA);
   return c;
+}
+
+/// World direction drawn upwards in the 3D view. The odometry's world is the first IMU frame,
+/// not levelled: take the cameras' mean "up" (-y of each keyframe camera; a handheld camera is
+/// mostly held level), snapped to a world axis within 30 deg (the simulator's and most rigs' frames
+/// are axis-aligned); world z without keyframes.
+Eigen::Vector3f viewerUp(const std::vector<Keyframe>& kfs) {
+  Eigen::Vector3d u = Eigen::Vector3d::Zero();
+  for (const auto& k : kfs) u += -k.T_world_camera.linear().col(1);
+  if (kfs.empty() || u.norm() < 0.3 * kfs.size()) return Eigen::Vector3f::UnitZ();
+  u.normalize();
+  Eigen::Index axis = 0;
+  u.cwiseAbs().maxCoeff(&axis);
+  if (std::abs(u[axis]) > std::cos(30.0 * M_PI / 180)) {
+    const double sign = u[axis] > 0 ? 1 : -1;
+    u.setZero();
+    u[axis] = sign;
+  }
+  return u.cast<float>();
+}
+
+/// The 3D view's data: the whole fused cloud (points no camera saw in grey), the crack centre
+/// lines with the width of the nearest measured station along them and the normal of the nearest
+/// station turned towards its camera, the device path and the keyframe cameras.
+ViewerData viewerData(const StageContext& ctx, const io::PointCloud& cloud, const measure::CrackInventory& inv,
+                      const std::vector<Keyframe>& kfs) {
+  ViewerData v;
+  v.source = "06-fusion/fused.ply";
+  v.source_points = cloud.size();
+  v.cloud.xyz = cloud.xyz;
+  const bool has_rgb = cloud.has("red") && cloud.has("green") && cloud.has("blue");
+  const bool has_vc = cloud.has("view_count");
+  if (has_rgb) {
+    const auto &r = cloud.field("red"), &g = cloud.field("green"), &b = cloud.field("blue");
+    v.cloud.rgb.resize(cloud.size());
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      if (has_vc && cloud.field("view_count")[i] <= 0) {
+        v.cloud.rgb[i] = {150, 150, 150};
+        continue;
+      }
+      auto u8 = [](double x) { return static_cast<std::uint8_t>(std::clamp(x, 0.0, 255.0)); };
+      v.cloud.rgb[i] = {u8(r[i]), u8(g[i]), u8(b[i])};
+    }
+  }
+  if (cloud.has("crack_prob")) {
+    const auto& p = cloud.field("crack_prob");
+    v.cloud.crack_prob.assign(p.begin(), p.end());
+  }
+  if (cloud.has("crack_label")) {
+    const auto& l = cloud.field("crack_label");
+    v.cloud.crack_label.resize(l.size());
+    for (std::size_t i = 0; i < l.size(); ++i) v.cloud.crack_label[i] = l[i] > 0;
+  }
+  auto cameraOf = [&](int view) -> std::optional<Vec3> {
+    if (view < 0 || view >= static_cast<int>(inv.views.size())) return std::nullopt;
+    return inv.views[view].T_world_camera.translation();
+  };
+  for (const auto& c : inv.cracks) {
+    ViewerCrack vc;
+    vc.id = c.id;
+    vc.length_mm = c.length_mm;
+    vc.max_width_mm = c.max_width_mm;
+    vc.mean_width_mm = c.mean_width_mm;
+    vc.stations_measured = c.stations_measured;
+    vc.stations = c.stations.size();
+    // Station normals turned towards a camera that saw them (the best used view, else any).
+    std::vector<Vec3> normals;
+    for (const auto& s : c.stations) {
+      Vec3 n = s.n_world.norm() > 1e-9 ? s.n_world.normalized() : Vec3::Zero();
+      std::optional<Vec3> cam;
+      double best = -1;
+      for (const auto& sv : s.views)
+        if (sv.weight > best && cameraOf(sv.view)) {
+          best = sv.weight;
+          cam = cameraOf(sv.view);
+        }
+      if (!cam && !c.views.empty()) cam = cameraOf(c.views.front());
+      if (cam && n.dot(*cam - s.p_world) < 0) n = -n;
+      normals.push_back(n);
+    }
+    const double reach_m = 1.5e-3 * std::max(inv.spacing_mm, 1.0);
+    for (const Vec3& p : c.polyline) {
+      vc.polyline.push_back(p.cast<float>());
+      double best_any = std::numeric_limits<double>::infinity(), best_meas = best_any;
+      std::size_t any = 0, meas = c.stations.size();
+      for (std::size_t k = 0; k < c.stations.size(); ++k) {
+        const double d = (c.stations[k].p_world - p).squaredNorm();
+        if (d < best_any) best_any = d, any = k;
+        if (c.stations[k].measured() && d < best_meas) best_meas = d, meas = k;
+      }
+      vc.width_mm.push_back(meas < c.stations.size() && std::sqrt(best_meas) <= reach_m
+                                ? static_cast<float>(c.stations[meas].width_mm)
+                                : std::numeric_limits<float>::quiet_NaN());
+      vc.normal.push_back(c.stations.empty() ? Eigen::Vector3f(Eigen::Vector3f::Zero()) : Eigen::Vector3f(normals[any].cast<float>()));
+    }
+    v.cracks.push_back(std::move(vc));
+  }
+  for (const auto& p : ctx.trajectory().poses()) v.path.push_back(p.T.translation().cast<float>());
+  for (const auto& k : kfs)
+    v.keyframes.push_back({k.T_world_camera.translation().cast<float>(), k.T_world_camera.linear().col(2).cast<float>()});
+  v.up = viewerUp(kfs);
+  v.frame = "world (the odometry's first IMU frame)";
+  return v;
+}
+
+/// The measurement stage's crack maps (07-measurement/crackmaps.json: {"faces": [{"name", "svg",
+/// ...}]}), when it wrote them; a face whose SVG is missing or unsafe is left out with a warning.
+std::vector<ReportCrackMap> crackMaps(const StageContext& ctx) {
+  std::vector<ReportCrackMap> maps;
+  const fs::path index = ctx.file("measurement/crackmaps.json");
+  if (!fs::exists(index)) return maps;
+  try {
+    const nlohmann::json j = readJson(index.string());
+    if (!j.contains("faces") || !j["faces"].is_array()) throw std::runtime_error("no \"faces\" list");
+    for (const auto& f : j["faces"]) {
+      if (!f.is_object() || !f.contains("svg") || !f["svg"].is_string()) {
+        ctx.warn("report: " + index.string() + ": a face without an \"svg\" file name is left out");
+        continue;
+      }
+      const fs::path svg = index.parent_path() / fs::path(f["svg"].get<std::string>()).filename();
+      ReportCrackMap m;
+      m.name = f.contains("name") && f["name"].is_string() ? f["name"].get<std::string>() : svg.stem().string();
+      std::vector<std::string> notes;
+      for (const char* key : {"kind", "cracks", "width_mm", "height_mm", "unrolled"})
+        if (f.contains(key) && (f[key].is_primitive()) && !f[key].is_null())
+          notes.push_back(std::string(key) + " " + (f[key].is_string() ? f[key].get<std::string>() : f[key].dump()));
+      for (std::size_t k = 0; k < notes.size(); ++k) m.caption += (k ? ", " : "") + notes[k];
+      try {
+        std::ifstream in(svg, std::ios::binary);
+        if (!in) throw std::runtime_error("cannot be read");
+        const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        m.svg = inlineSvg(text, svg.string());
+        maps.push_back(std::move(m));
+      } catch (const std::exception& e) {
+        ctx.warn(std::string("report: crack map left out: ") + svg.string() + ": " + e.what());
+      }
+    }
+  } catch (const std::exception& e) {
+    ctx.warn("report: crack maps left out: " + index.string() + ": " + e.what());
+  }
+  return maps;
 }
 
 void run(StageContext& ctx) {
@@ -251,8 +395,10 @@ void run(StageContext& ctx) {
         if (row.crack_id == c.id && row.matched)
           for (const auto& s : c.stations)
             if (s.id == row.station_id) rc.reference.emplace_back(s.s_mm, row.reference_mm);
-    // Crops: stations spread along the crack, each in its best used view.
+    // Crops: stations spread along the crack, each in its best used view; the finest of them is
+    // the one the 3D view's crack panel shows.
     const int n = std::min<int>(o.report.crops_per_crack, static_cast<int>(ok.size()));
+    double finest = std::numeric_limits<double>::infinity();
     for (int k = 0; k < n; ++k) {
       const measure::Station& s = *ok[(2 * k + 1) * ok.size() / (2 * n)];
       const measure::StationView* best = nullptr;
@@ -263,6 +409,10 @@ void run(StageContext& ctx) {
       if (img.empty()) continue;
       const cv::Mat crop = stationCrop(img, viewImage(best->view, true), *best, o.report.crop_px);
       if (crop.empty()) continue;
+      if (best->footprint_mm_per_px < finest) {
+        finest = best->footprint_mm_per_px;
+        rc.best_crop = static_cast<int>(rc.crops.size());
+      }
       const std::string vname = best->view < static_cast<int>(inv.views.size())
                                     ? formatStampSeconds6(inv.views[best->view].stamp)
                                     : std::to_string(best->view);
@@ -390,6 +540,9 @@ void run(StageContext& ctx) {
              "measured station within " + fmt::format("{:.1f}", o.report.gt_match_radius_mm) + " mm; " + frame_note + ".";
     d.gt = std::move(g);
   }
+
+  d.viewer = viewerData(ctx, cloud, inv, kfs);
+  d.crack_maps = crackMaps(ctx);
 
   // Timings: the stages so far plus this one (its time is not known yet; shown as the sum so far).
   d.timings = ctx.timings();
