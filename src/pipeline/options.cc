@@ -106,6 +106,9 @@ void ReportOptions::check() const {
   require(gt_match_radius_mm > 0, "gt_match_radius_mm", "must be > 0 [mm]");
   require(gt_align == "se3" || gt_align == "first", "gt_align", "must be se3 or first, got '" + gt_align + "'");
   require(gt_width_threshold_mm >= 0, "gt_width_threshold_mm", "must be >= 0 [mm]");
+  require(viewer_max_points >= 1000, "viewer_max_points", "must be >= 1000 [points]");
+  require(viewer_initial_points >= 1000 && viewer_initial_points <= viewer_max_points, "viewer_initial_points",
+          "must be in [1000, viewer_max_points] [points]");
 }
 
 lio::LioOptions PipelineOptions::defaultOdometryOptions() { return lio::closeRangeOptions(); }

@@ -116,6 +116,8 @@ struct ReportOptions {
   double gt_match_radius_mm = 5.0;  ///< [mm] a measured station matches the nearest reference within this
   std::string gt_align = "se3";     ///< run frame -> ground truth: se3 (trajectory fit) | first (first pose)
   double gt_width_threshold_mm = 0.0;  ///< [mm] table 6 lists reference stations at least this wide
+  int viewer_max_points = 1500000;     ///< [points] 3D view: budget of the page; the rest is left out
+  int viewer_initial_points = 300000;  ///< [points] 3D view: drawn at load; more when zoomed or by the slider
   void check() const;
 };
 
@@ -127,6 +129,8 @@ void visitFields(ReportOptions& o, V& v) {
   v("gt_match_radius_mm", o.gt_match_radius_mm, "[mm] --gt: station match radius");
   v("gt_align", o.gt_align, "--gt: run frame to ground truth by se3 (trajectory fit) or first (first pose)");
   v("gt_width_threshold_mm", o.gt_width_threshold_mm, "[mm] --gt: table 6 lists references at least this wide");
+  v("viewer_max_points", o.viewer_max_points, "[points] 3D view: budget of the page (level of detail; the rest left out)");
+  v("viewer_initial_points", o.viewer_initial_points, "[points] 3D view: drawn at load");
 }
 
 struct PipelineOptions {

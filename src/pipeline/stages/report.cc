@@ -155,6 +155,8 @@ Eigen::Vector3f viewerUp(const std::vector<Keyframe>& kfs) {
 ViewerData viewerData(const StageContext& ctx, const io::PointCloud& cloud, const measure::CrackInventory& inv,
                       const std::vector<Keyframe>& kfs) {
   ViewerData v;
+  v.options.max_points = static_cast<std::size_t>(ctx.options.report.viewer_max_points);
+  v.options.initial_points = static_cast<std::size_t>(ctx.options.report.viewer_initial_points);
   v.source = "06-fusion/fused.ply";
   v.source_points = cloud.size();
   v.cloud.xyz = cloud.xyz;
@@ -225,7 +227,9 @@ ViewerData viewerData(const StageContext& ctx, const io::PointCloud& cloud, cons
     }
     v.cracks.push_back(std::move(vc));
   }
-  for (const auto& p : ctx.trajectory().poses()) v.path.push_back(p.T.translation().cast<float>());
+  // Keep the trajectory alive: a range-for over a member of a temporary reads freed memory.
+  const Trajectory trajectory = ctx.trajectory();
+  for (const auto& p : trajectory.poses()) v.path.push_back(p.T.translation().cast<float>());
   for (const auto& k : kfs)
     v.keyframes.push_back({k.T_world_camera.translation().cast<float>(), k.T_world_camera.linear().col(2).cast<float>()});
   v.up = viewerUp(kfs);
@@ -475,7 +479,8 @@ void run(StageContext& ctx) {
       try {
         // "raw" = the estimate put into the ground truth's frame at the first pose.
         Trajectory est_gt;
-        for (const auto& p : io::readTum(ctx.file("odometry/trajectory_lidar.tum")).poses())
+        const Trajectory est = io::readTum(ctx.file("odometry/trajectory_lidar.tum"));
+        for (const auto& p : est.poses())
           est_gt.push_back({p.t, T_gt_est_first * p.T});
         const auto te = lio::evaluateTrajectory(est_gt, io::readTum(gt_body));
         g.odometry = {{"ATE RMSE (frames related at the first pose)", fmt::format("{:.2f} mm", 1e3 * te.ate_raw.rmse_m)},
