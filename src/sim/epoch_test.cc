@@ -10,6 +10,7 @@
 #include "sim/render.h"
 #include "sim/scene.h"
 #include "sim/scene_spec.h"
+#include "sim/scene_spec_testing.h"
 #include "sim/scene_writer.h"
 
 namespace crackscan::sim {
@@ -80,15 +81,6 @@ TEST(EpochSpec, DrawnEpochRoundTripsThroughYaml) {
   EXPECT_EQ(sceneSpecToYaml(parseSceneSpec(yaml, "demo-epochs.yaml")), yaml);
 }
 
-void expectError(const std::string& yaml, const std::string& field) {
-  try {
-    parseSceneSpec(yaml, "bad.yaml");
-    FAIL() << "no error for " << field;
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("bad.yaml"), std::string::npos) << e.what();
-  }
-}
 
 TEST(EpochSpec, ErrorsNameTheField) {
   const std::string base = R"(
@@ -96,13 +88,13 @@ materials: [{name: c}]
 primitives: [{name: slab, type: box, size: [1, 1, 0.1], material: c}]
 cracks: [{name: A, host: slab, points: [[0, 0, 0.05], [0.1, 0, 0.05]], width_mm: 0.3}]
 )";
-  expectError(base + "epochs: [{epoch: 1, cracks: [{crack: Z}]}]\n", "epochs[0].cracks[0].crack");
-  expectError(base + "epochs: [{epoch: 2}]\n", "epochs[0].epoch");
-  expectError(base + "epochs: [{epoch: 1, cracks: [{crack: A, width_scale: 0}]}]\n", "epochs[0].cracks[0].width_scale");
-  expectError(base + "epochs: [{epoch: 1, removed_cracks: [A]}, {epoch: 2, cracks: [{crack: A}]}]\n",
+  testing::expectSpecErrorNames(base + "epochs: [{epoch: 1, cracks: [{crack: Z}]}]\n", "epochs[0].cracks[0].crack");
+  testing::expectSpecErrorNames(base + "epochs: [{epoch: 2}]\n", "epochs[0].epoch");
+  testing::expectSpecErrorNames(base + "epochs: [{epoch: 1, cracks: [{crack: A, width_scale: 0}]}]\n", "epochs[0].cracks[0].width_scale");
+  testing::expectSpecErrorNames(base + "epochs: [{epoch: 1, removed_cracks: [A]}, {epoch: 2, cracks: [{crack: A}]}]\n",
               "epochs[1].cracks[0].crack");
-  expectError(base + "epochs: [{epoch: 1, colour: 3}]\n", "epochs[0].colour");
-  expectError(base + "epochs: [{epoch: 1, removed_distractors: [X]}]\n", "epochs[0].removed_distractors[0]");
+  testing::expectSpecErrorNames(base + "epochs: [{epoch: 1, colour: 3}]\n", "epochs[0].colour");
+  testing::expectSpecErrorNames(base + "epochs: [{epoch: 1, removed_distractors: [X]}]\n", "epochs[0].removed_distractors[0]");
 }
 
 TEST(Epoch, GrowthFollowsTheSurfaceOverTheEdgeAndKeepsTheRest) {

@@ -6,6 +6,7 @@
 
 #include "sim/scene.h"
 #include "sim/scene_spec.h"
+#include "sim/scene_spec_testing.h"
 #include "sim/simulator.h"
 
 namespace crackscan::sim {
@@ -48,32 +49,23 @@ TEST(SceneSpec, ParsesPrimitivesCracksDistractors) {
   EXPECT_EQ(s->distractors[0].type, DistractorType::kMarker);
 }
 
-void expectErrorNames(const std::string& yaml, const std::string& field) {
-  try {
-    parseSceneSpec(yaml, "bad.yaml");
-    FAIL() << "no error for " << field;
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("bad.yaml"), std::string::npos) << e.what();
-  }
-}
 
 TEST(SceneSpec, ErrorsNameTheField) {
   const std::string mats = "materials: [{name: c}]\n";
-  expectErrorNames(mats + "primitives: [{name: a, type: sphere, material: c}]", "primitives[0].type");
-  expectErrorNames(mats + "primitives: [{name: a, type: box, material: c}]", "primitives[0].size");
-  expectErrorNames(mats + "primitives: [{name: a, type: box, size: [1, 1, -1], material: c}]", "primitives[0].size");
-  expectErrorNames(mats + "primitives: [{name: a, type: box, size: [1, 1, 1], material: x}]",
+  testing::expectSpecErrorNames(mats + "primitives: [{name: a, type: sphere, material: c}]", "primitives[0].type");
+  testing::expectSpecErrorNames(mats + "primitives: [{name: a, type: box, material: c}]", "primitives[0].size");
+  testing::expectSpecErrorNames(mats + "primitives: [{name: a, type: box, size: [1, 1, -1], material: c}]", "primitives[0].size");
+  testing::expectSpecErrorNames(mats + "primitives: [{name: a, type: box, size: [1, 1, 1], material: x}]",
                    "primitives[0].material");
   const std::string ok = mats + "primitives: [{name: a, type: box, size: [1, 1, 1], material: c}]\n";
-  expectErrorNames(ok + "cracks: [{host: a, points: [[0,0,0.5],[0.1,0,0.5]], width_mm: [1, 2, 3]}]",
+  testing::expectSpecErrorNames(ok + "cracks: [{host: a, points: [[0,0,0.5],[0.1,0,0.5]], width_mm: [1, 2, 3]}]",
                    "cracks[0].width_mm");
-  expectErrorNames(ok + "cracks: [{host: b, points: [[0,0,0.5],[0.1,0,0.5]], width_mm: 1}]", "cracks[0].host");
-  expectErrorNames(ok + "rig: {supersampling: 0}", "rig.supersampling");
-  expectErrorNames(ok + "rig: {image_scael: 0.5}", "rig.image_scael");
-  expectErrorNames(ok + "trajectory: {duration_s: abc}", "trajectory.duration_s");
-  expectErrorNames(ok + "distractors: [{type: graffiti, host: a, points: [[0,0,0],[1,0,0]]}]", "distractors[0].type");
-  expectErrorNames("primitives: []", "materials");
+  testing::expectSpecErrorNames(ok + "cracks: [{host: b, points: [[0,0,0.5],[0.1,0,0.5]], width_mm: 1}]", "cracks[0].host");
+  testing::expectSpecErrorNames(ok + "rig: {supersampling: 0}", "rig.supersampling");
+  testing::expectSpecErrorNames(ok + "rig: {image_scael: 0.5}", "rig.image_scael");
+  testing::expectSpecErrorNames(ok + "trajectory: {duration_s: abc}", "trajectory.duration_s");
+  testing::expectSpecErrorNames(ok + "distractors: [{type: graffiti, host: a, points: [[0,0,0],[1,0,0]]}]", "distractors[0].type");
+  testing::expectSpecErrorNames("primitives: []", "materials");
 }
 
 TEST(Scene, BoxRaycastMatchesClosedForm) {
@@ -238,7 +230,7 @@ TEST(Scene, LidarReflectivityFollowsAlbedoWhenAsked) {
   // lidar_albedo out of range names the field.
   std::string bad = kBoxYaml;
   bad.replace(bad.find(from), from.size(), "{name: concrete, type: concrete, lidar_albedo: 2}");
-  expectErrorNames(std::string(bad), "lidar_albedo");
+  testing::expectSpecErrorNames(std::string(bad), "lidar_albedo");
 }
 
 TEST(SceneSpec, PresetsLoadAndDrape) {
