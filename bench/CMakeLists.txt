@@ -12,7 +12,7 @@ function(crackscan_add_bench name folder)
 endfunction()
 
 # calib: intrinsics on rendered boards, LiDAR-camera refinement on PJLab samples and simulated recordings.
-crackscan_add_bench(calib_eval calib DEPS crackscan_calib crackscan_io crackscan_sim)
+crackscan_add_bench(calib_eval calib DEPS crackscan_calib crackscan_io crackscan_sim fmt::fmt)
 # lio: the analytic room (lio/synthetic.h) and the hard simulated scenes (lio/sim_scenes.h).
 crackscan_add_bench(lio_bench lio DEPS crackscan_lio crackscan_lio_synthetic)
 if(TARGET crackscan_lio_simcases)

@@ -4,7 +4,10 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -39,9 +42,14 @@ void runLidarCamera(LidarCameraArgs a) {
   else
     spdlog::info("single-scan mode: {} points, image {}x{}", frames[0].points_lidar.size(), frames[0].image.cols,
                  frames[0].image.rows);
-  const CameraModel cam = calib::scaleFrames(frames, calib.camera, a.image_scale);
-  for (double& s : a.o.blur_sigmas_px) s *= a.image_scale;
-  a.o.max_points_per_frame = static_cast<std::size_t>(a.max_points);
+  const double scale = a.image_scale > 0 ? a.image_scale
+                                         : std::min(1.0, static_cast<double>(a.working_width) / calib.camera.width);
+  const CameraModel cam = calib::scaleFrames(frames, calib.camera, scale);
+  if (scale < 1.0) spdlog::info("images scaled by {:.3f} to {}x{} px", scale, cam.width, cam.height);
+  a.o.hold_unobserved = !a.no_hold;
+  a.o.max_points_per_frame =
+      a.max_points > 0 ? static_cast<std::size_t>(a.max_points)
+                       : std::max<std::size_t>(a.o.max_points_per_frame, 120000 / std::max<std::size_t>(1, frames.size()));
   using Occlusion = calib::LidarCameraOptions::Occlusion;
   a.o.occlusion = a.occlusion == "none" ? Occlusion::kNone
                   : a.occlusion == "every-pose" ? Occlusion::kEveryPose : Occlusion::kReferenceAndEveryPose;
@@ -70,8 +78,23 @@ void runLidarCamera(LidarCameraArgs a) {
                    1000 * j["translation_error_m"]["worst"].get<double>());
     r = t.result;
   } else {
-    r = calibrator.refine(T_guess);
+    r = calibrator.refine(T_guess, [](const calib::RefineProgress& p) {
+      if (p.step == "done") return;
+      spdlog::info("refining: {} (run {} of {}, {} evaluations, {:.0f} s{})", p.step, p.done + 1, p.total, p.evaluations,
+                   p.elapsed_s, p.done > 0 ? fmt::format(", about {:.0f} s left", p.remaining_s) : std::string());
+    });
   }
+  if (r.observability_assessed) {
+    for (const auto& ax : r.observability.axes) {
+      const bool rot = ax.name[0] == 'r';
+      spdlog::info("axis {}: {}; starts agree within {:.3g} {}, split halves within {:.3g}, cost resolution {}", ax.name,
+                   ax.observed ? "observed" : "NOT observed", rot ? ax.start_spread : 1000 * ax.start_spread,
+                   rot ? "deg" : "mm", rot ? ax.subset_spread : 1000 * ax.subset_spread,
+                   std::isfinite(ax.resolution) ? fmt::format("{:.3g} {}", rot ? ax.resolution : 1000 * ax.resolution, rot ? "deg" : "mm")
+                                                : std::string("none (the cost does not rise inside the box)"));
+    }
+  }
+  for (const auto& w : r.warnings) spdlog::warn("lidar-camera: {}", w);
   spdlog::info("NID {:.5f} at the guess -> {:.5f} refined ({} points in {} frames, {} evaluations); change {:.3f} deg, {:.1f} mm",
                r.nid_initial, r.nid_final, r.final_evaluation.points, r.final_evaluation.frames_used, r.evaluations,
                r.rotation_change_deg, 1000 * r.translation_change_m);
@@ -80,6 +103,27 @@ void runLidarCamera(LidarCameraArgs a) {
             {"rotation_change_deg", r.rotation_change_deg}, {"translation_change_m", r.translation_change_m},
             {"T_lidar_camera", poseMatrixJson(r.T_lidar_camera)},
             {"T_camera_lidar", poseMatrixJson(r.T_lidar_camera.inverse())}});
+  j["warnings"] = r.warnings;
+  j["starts_agreement"] = {{"refined_starts", r.finals.size()},
+                           {"max_pairwise_rotation_deg", r.starts_max_rotation_deg},
+                           {"max_pairwise_translation_m", r.starts_max_translation_m}};
+  if (r.observability_assessed) {
+    nlohmann::json axes = nlohmann::json::array();
+    for (const auto& ax : r.observability.axes)
+      axes.push_back({{"axis", ax.name}, {"observed", ax.observed},
+                      {"resolution", std::isfinite(ax.resolution) ? nlohmann::json(ax.resolution) : nlohmann::json(nullptr)},
+                      {"start_spread", ax.start_spread}, {"subset_spread", ax.subset_spread},
+                      {"unit", ax.name[0] == 'r' ? "deg" : "m"}});
+    j["observability"] = {{"axes", axes},
+                          {"all_observed", r.observability.allObserved()},
+                          {"not_observed", r.observability.unobservedAxes()},
+                          {"held_at_guess", a.o.hold_unobserved && !r.observability.allObserved()},
+                          {"agreeing_starts", r.observability.agreeing_starts},
+                          {"fit_residual", r.observability.fit_residual},
+                          {"tolerance_rotation_deg", a.o.observability.tolerance_rotation_deg},
+                          {"tolerance_translation_m", a.o.observability.tolerance_translation_m}};
+    j["T_lidar_camera_optimum"] = poseMatrixJson(r.T_optimum);
+  }
   if (truth) {
     j["result_rotation_error_deg"] = calib::rotationDifferenceDeg(r.T_lidar_camera, *truth);
     j["result_translation_error_m"] = calib::translationDifferenceM(r.T_lidar_camera, *truth);
@@ -94,6 +138,19 @@ void runLidarCamera(LidarCameraArgs a) {
   writeFileAtomically((std::filesystem::path(report) / "report.json").string(), j.dump(2) + "\n");
   calib.T_lidar_camera = r.T_lidar_camera;
   saveCalibration(calib, a.out);
+  {
+    // The verdict travels with the file: a comment block at its end (YAML readers skip it).
+    std::ifstream in(a.out);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    text += fmt::format("# T_lidar_camera refined by `crackscan calib lidar-camera` (report: {}/report.json)\n", report);
+    if (r.observability_assessed)
+      text += r.observability.allObserved()
+                  ? std::string("# observability: every axis observed (the refined starts agree)\n")
+                  : fmt::format("# observability: NOT observed: {}{}\n", r.observability.unobservedAxes(),
+                                a.o.hold_unobserved ? " (kept at the guess)" : " (moved anyway: --no-hold)");
+    for (const auto& w : r.warnings) text += "# warning: " + w + "\n";
+    writeFileAtomically(a.out, text);
+  }
   spdlog::info("wrote {} and the report in {}", a.out, report);
   if (a.json) std::cout << j.dump(2) << "\n";
 }

@@ -3,11 +3,17 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <array>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <unordered_map>
+
+#include "core/voxel_key.h"
 
 namespace crackscan::calib {
 namespace {
@@ -65,10 +71,13 @@ void LidarCameraOptions::check() const {
   if (!(intensity_percentiles[0] >= 0 && intensity_percentiles[0] < intensity_percentiles[1] &&
         intensity_percentiles[1] <= 100))
     bad("intensity_percentiles", "need 0 <= low < high <= 100");
+  if (!(smooth_intensity_from_px >= 0)) bad("smooth_intensity_from_px", "must be >= 0");
   if (!(fov_margin >= 0)) bad("fov_margin", "must be >= 0");
   if (max_points_per_frame < static_cast<std::size_t>(min_points)) bad("max_points_per_frame", "must be >= min_points");
   if (starts < 1) bad("starts", "must be >= 1");
   if (carry < 1) bad("carry", "must be >= 1");
+  if (!(min_overlap >= 0 && min_overlap <= 1)) bad("min_overlap", "must be in [0, 1]");
+  observability.check();
   if (!(start_rotation_deg >= 0) || !(start_translation_m >= 0)) bad("start_rotation_deg/start_translation_m", "must be >= 0");
   if (!(max_rotation_deg > 0) || !(max_translation_m > 0)) bad("max_rotation_deg/max_translation_m", "must be > 0");
   if (!(simplex_rotation_deg > 0) || !(simplex_translation_m > 0)) bad("simplex_rotation_deg/simplex_translation_m", "must be > 0");
@@ -156,6 +165,35 @@ NidCalibrator::NidCalibrator(std::vector<CalibFrame> frames, CameraModel camera,
       p.points.swap(pts);
       kept_i.swap(ins);
     }
+    // Per level, the intensity smoothed to the level's blur (smooth_intensity_from_px), over all
+    // kept points before the subset is drawn.
+    std::vector<std::vector<float>> level_i(levels());
+    {
+      std::vector<float> z;
+      z.reserve(p.points.size());
+      for (const auto& q : p.points) z.push_back(static_cast<float>((T_camera_lidar * q.cast<double>()).z()));
+      const double z_med = std::max(options_.min_depth_m, percentile(z, 50.0));
+      for (int l = 0; l < levels(); ++l) {
+        const double sigma = options_.blur_sigmas_px[static_cast<std::size_t>(l)];
+        if (options_.smooth_intensity_from_px <= 0 || sigma < options_.smooth_intensity_from_px || p.points.empty()) {
+          level_i[l] = kept_i;
+          continue;
+        }
+        const double cube = 3.0 * sigma * z_med / camera_.fx;
+        std::unordered_map<std::uint64_t, std::pair<double, int>> cells;
+        std::vector<std::uint64_t> key(p.points.size());
+        for (std::size_t i = 0; i < p.points.size(); ++i) {
+          key[i] = voxelKeyOf(p.points[i].cast<double>(), cube);
+          auto& c = cells[key[i]];
+          c.first += kept_i[i], ++c.second;
+        }
+        level_i[l].resize(p.points.size());
+        for (std::size_t i = 0; i < p.points.size(); ++i) {
+          const auto& c = cells[key[i]];
+          level_i[l][i] = static_cast<float>(c.first / c.second);
+        }
+      }
+    }
     if (p.points.size() > options_.max_points_per_frame) {
       // Deterministic random subset (Fisher-Yates prefix).
       std::mt19937_64 rng(options_.seed + prepared_.size());
@@ -163,16 +201,19 @@ NidCalibrator::NidCalibrator(std::vector<CalibFrame> frames, CameraModel camera,
         std::uniform_int_distribution<std::size_t> u(i, p.points.size() - 1);
         const std::size_t j = u(rng);
         std::swap(p.points[i], p.points[j]);
-        std::swap(kept_i[i], kept_i[j]);
+        for (auto& v : level_i) std::swap(v[i], v[j]);
       }
       p.points.resize(options_.max_points_per_frame);
-      kept_i.resize(options_.max_points_per_frame);
+      for (auto& v : level_i) v.resize(options_.max_points_per_frame);
     }
-    const double ilo = percentile(kept_i, options_.intensity_percentiles[0]);
-    const double ihi = percentile(kept_i, options_.intensity_percentiles[1]);
-    p.value.resize(kept_i.size());
-    for (std::size_t i = 0; i < kept_i.size(); ++i)
-      p.value[i] = static_cast<float>(std::clamp((kept_i[i] - ilo) / std::max(1e-9, ihi - ilo), 0.0, 1.0));
+    for (const auto& raw : level_i) {
+      const double ilo = percentile(raw, options_.intensity_percentiles[0]);
+      const double ihi = percentile(raw, options_.intensity_percentiles[1]);
+      std::vector<float> v(raw.size());
+      for (std::size_t i = 0; i < raw.size(); ++i)
+        v[i] = static_cast<float>(std::clamp((raw[i] - ilo) / std::max(1e-9, ihi - ilo), 0.0, 1.0));
+      p.value.push_back(std::move(v));
+    }
     prepared_.push_back(std::move(p));
   }
 }
@@ -221,19 +262,29 @@ void NidCalibrator::visible(const Prepared& p, const Pose& T_camera_lidar, bool 
   index.resize(n);
 }
 
-NidEvaluation NidCalibrator::evaluate(const Pose& T_lidar_camera, int level) const {
+NidEvaluation NidCalibrator::evaluate(const Pose& T_lidar_camera, int level, int half) const {
   if (level < 0 || level >= levels()) level = levels() - 1;
   const Pose T_camera_lidar = T_lidar_camera.inverse();
   JointHistogram h(options_.nid);
   NidEvaluation e;
   std::vector<Eigen::Vector3f> uvz;
   std::vector<int> index;
-  for (const Prepared& p : prepared_) {
+  const bool by_frame = prepared_.size() >= 2;
+  for (std::size_t f = 0; f < prepared_.size(); ++f) {
+    const Prepared& p = prepared_[f];
+    if (half >= 0 && by_frame && static_cast<int>(f % 2) != half) continue;
     visible(p, T_camera_lidar, options_.occlusion != LidarCameraOptions::Occlusion::kNone, uvz, index);
+    if (half >= 0 && !by_frame) {
+      std::size_t n = 0;
+      for (std::size_t i = 0; i < uvz.size(); ++i)
+        if (index[i] % 2 == half) uvz[n] = uvz[i], index[n] = index[i], ++n;
+      uvz.resize(n), index.resize(n);
+    }
     e.points_per_frame.push_back(uvz.size());
     if (static_cast<int>(uvz.size()) < options_.min_points) continue;
     const cv::Mat& g = p.grey[level];
-    for (std::size_t i = 0; i < uvz.size(); ++i) h.add(p.value[index[i]], bilinear(g, uvz[i].x(), uvz[i].y()));
+    const std::vector<float>& value = p.value[static_cast<std::size_t>(level)];
+    for (std::size_t i = 0; i < uvz.size(); ++i) h.add(value[index[i]], bilinear(g, uvz[i].x(), uvz[i].y()));
     e.points += uvz.size();
     ++e.frames_used;
   }
@@ -241,7 +292,9 @@ NidEvaluation NidCalibrator::evaluate(const Pose& T_lidar_camera, int level) con
   return e;
 }
 
-LidarCameraResult NidCalibrator::refine(const Pose& T_initial) const {
+LidarCameraResult NidCalibrator::refine(const Pose& T_initial, const RefineProgressCallback& progress,
+                                        const std::optional<Pose>& T_hold) const {
+  const auto t_begin = std::chrono::steady_clock::now();
   LidarCameraResult r;
   r.T_initial = T_initial;
   const NidEvaluation e0 = evaluate(T_initial);
@@ -255,32 +308,61 @@ LidarCameraResult NidCalibrator::refine(const Pose& T_initial) const {
                              "); check the extrinsic's direction (T_lidar_camera = camera pose in the LiDAR frame)");
   }
   r.nid_initial = e0.nid;
+  // Points the guess sees per level: the overlap guard's reference.
+  std::vector<double> reference_points;
+  for (int level = 0; level < levels(); ++level)
+    reference_points.push_back(static_cast<double>(evaluate(T_initial, level).points));
 
+  const int carried = std::min(options_.starts, options_.carry);
+  const int runs_total = options_.starts + carried * (levels() - 1) + (options_.assess_observability ? 3 : 0);
+  int runs_done = 0;
+  auto report = [&](const std::string& step) {
+    if (!progress) return;
+    RefineProgress p;
+    p.step = step;
+    p.done = runs_done, p.total = runs_total, p.evaluations = r.evaluations;
+    p.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_begin).count();
+    // Finer levels cost about as much per run as the coarse ones (same points, smaller simplex).
+    p.remaining_s = runs_done > 0 ? p.elapsed_s / runs_done * (runs_total - runs_done) : 0.0;
+    progress(p);
+  };
+  // Points the guess sees in each half at the finest level (split-half check).
+  std::array<double, 2> half_reference{};
+  if (options_.assess_observability)
+    for (int h = 0; h < 2; ++h) half_reference[h] = static_cast<double>(evaluate(T_initial, levels() - 1, h).points);
+  // Cost of a pose on a level (on half of the data with half >= 0): NID, the overlap shortfall,
+  // and the trust region.
+  auto cost = [&](const Pose& T, int level, int half = -1) {
+    const double excess = std::max(rotationDifferenceDeg(T_initial, T) / options_.max_rotation_deg,
+                                   translationDifferenceM(T_initial, T) / options_.max_translation_m) - 1.0;
+    if (excess > 0) return 1.0 + excess;
+    const NidEvaluation e = evaluate(T, level, half);
+    const double ref = half >= 0 ? half_reference[static_cast<std::size_t>(half)]
+                                 : reference_points[static_cast<std::size_t>(level)];
+    const double shortfall = ref > 0 ? std::max(0.0, options_.min_overlap - e.points / ref) : 0.0;
+    return e.nid + shortfall;
+  };
   // x = [rotation (deg), translation (cm)] of a camera-frame perturbation of `base`.
   auto poseAt = [](const Pose& base, const Eigen::VectorXd& x) {
     return perturbPose(base, x.head<3>() * kDeg, x.tail<3>() * 0.01);
   };
-  auto runLevel = [&](const Pose& base, int level, double step_scale, NelderMeadResult& out) {
+  auto runLevel = [&](const Pose& base, int level, double step_scale, NelderMeadResult& out, int half = -1) {
     Eigen::VectorXd step(6);
     step << Vec3::Constant(options_.simplex_rotation_deg * step_scale),
         Vec3::Constant(options_.simplex_translation_m * 100.0 * step_scale);
-    out = nelderMead(
-        [&](const Eigen::VectorXd& x) {
-          const Pose T = poseAt(base, x);
-          // Trust region: outside it the cost is 1 (NID's maximum) plus the relative excess.
-          const double excess = std::max(rotationDifferenceDeg(T_initial, T) / options_.max_rotation_deg,
-                                         translationDifferenceM(T_initial, T) / options_.max_translation_m) - 1.0;
-          return excess > 0 ? 1.0 + excess : evaluate(T, level).nid;
-        },
-        Eigen::VectorXd::Zero(6), step, options_.nelder_mead);
+    out = nelderMead([&](const Eigen::VectorXd& x) { return cost(poseAt(base, x), level, half); },
+                     Eigen::VectorXd::Zero(6), step, options_.nelder_mead);
     r.evaluations += out.evaluations;
     r.converged = out.converged;
+    ++runs_done;
     return poseAt(base, out.x);
   };
 
   // Coarsest level: every start.
   std::vector<std::pair<double, Pose>> coarse;
   for (int s = 0; s < options_.starts; ++s) {
+    report("level 1/" + std::to_string(levels()) + ", start " + std::to_string(s + 1) + "/" +
+           std::to_string(options_.starts));
     StartResult sr;
     sr.T_start = s == 0 ? T_initial
                         : randomPerturbation(T_initial, options_.start_rotation_deg, options_.start_translation_m,
@@ -294,34 +376,81 @@ LidarCameraResult NidCalibrator::refine(const Pose& T_initial) const {
   }
   // Finer levels, with a smaller simplex each, from the best `carry` coarse results.
   std::stable_sort(coarse.begin(), coarse.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  const std::size_t carried = std::min(coarse.size(), static_cast<std::size_t>(options_.carry));
   double scale = 1.0;
   Pose best = T_initial;
-  for (std::size_t c = 0; c < carried; ++c) {
-    Pose T = coarse[c].second;
+  double best_cost = 0;
+  for (int c = 0; c < carried; ++c) {
+    Pose T = coarse[static_cast<std::size_t>(c)].second;
     scale = 1.0;
     for (int level = 1; level < levels(); ++level) {
+      report("level " + std::to_string(level + 1) + "/" + std::to_string(levels()) + ", carried start " +
+             std::to_string(c + 1) + "/" + std::to_string(carried));
       scale *= 0.5;
       NelderMeadResult nm;
       T = runLevel(T, level, scale, nm);
     }
-    const NidEvaluation e = evaluate(T);
-    if (c == 0 || e.nid < r.final_evaluation.nid) {
-      r.final_evaluation = e;
-      best = T;
-    }
+    const double f = cost(T, levels() - 1);
+    r.finals.emplace_back(T, f);
+    if (c == 0 || f < best_cost) best = T, best_cost = f;
   }
-  if (r.final_evaluation.nid > r.nid_initial) {
+  if (best_cost > cost(T_initial, levels() - 1)) {
     // The coarse levels led away from a better fine-level basin: refine the guess itself too.
     NelderMeadResult nm;
     const Pose alt = runLevel(T_initial, levels() - 1, scale, nm);
-    const NidEvaluation ea = evaluate(alt);
-    if (ea.nid < r.final_evaluation.nid) best = alt, r.final_evaluation = ea;
+    const double fa = cost(alt, levels() - 1);
+    r.finals.emplace_back(alt, fa);
+    if (fa < best_cost) best = alt, best_cost = fa;
   }
+  for (std::size_t i = 0; i < r.finals.size(); ++i)
+    for (std::size_t j = i + 1; j < r.finals.size(); ++j) {
+      r.starts_max_rotation_deg =
+          std::max(r.starts_max_rotation_deg, rotationDifferenceDeg(r.finals[i].first, r.finals[j].first));
+      r.starts_max_translation_m =
+          std::max(r.starts_max_translation_m, translationDifferenceM(r.finals[i].first, r.finals[j].first));
+    }
+  const ObservabilityOptions& oo = options_.observability;
+  if (r.starts_max_rotation_deg > oo.tolerance_rotation_deg || r.starts_max_translation_m > oo.tolerance_translation_m) {
+    char buf[200];
+    std::snprintf(buf, sizeof(buf),
+                  "the %zu refined starts disagree by up to %.3f deg / %.1f mm (tolerance %.2g deg / %.2g mm)",
+                  r.finals.size(), r.starts_max_rotation_deg, 1000 * r.starts_max_translation_m,
+                  oo.tolerance_rotation_deg, 1000 * oo.tolerance_translation_m);
+    r.warnings.push_back(buf);
+  }
+  r.T_optimum = best;
   r.T_lidar_camera = best;
+  if (options_.assess_observability) {
+    // Split-half check: each half of the data alone, from the optimum, on the finest level. A
+    // minimum that the whole scene's look pulls off the truth moves when half the views go.
+    for (int h = 0; h < 2; ++h) {
+      report("split-half check " + std::to_string(h + 1) + "/2");
+      NelderMeadResult nm;
+      r.halves.push_back(runLevel(best, levels() - 1, scale, nm, h));
+    }
+    report("observability");
+    r.observability = assessObservability([&](const Pose& T) { return cost(T, levels() - 1); }, best, r.finals, oo,
+                                          r.halves);
+    r.evaluations += r.observability.evaluations;
+    r.observability_assessed = true;
+    ++runs_done;
+    if (!r.observability.allObserved()) {
+      std::string what = "not observed: " + r.observability.unobservedAxes();
+      if (options_.hold_unobserved) {
+        const Pose base = T_hold.value_or(T_initial);
+        Eigen::Matrix<double, 6, 1> x = axisCoordinates(base, best);
+        for (int a = 0; a < 6; ++a)
+          if (!r.observability.axes[static_cast<std::size_t>(a)].observed) x(a) = 0;
+        r.T_lidar_camera = poseFromAxisCoordinates(base, x);
+        what += " (kept at the guess)";
+      }
+      r.warnings.push_back(what);
+    }
+  }
+  report("done");
+  r.final_evaluation = evaluate(r.T_lidar_camera);
   r.nid_final = r.final_evaluation.nid;
-  r.rotation_change_deg = rotationDifferenceDeg(T_initial, best);
-  r.translation_change_m = translationDifferenceM(T_initial, best);
+  r.rotation_change_deg = rotationDifferenceDeg(T_initial, r.T_lidar_camera);
+  r.translation_change_m = translationDifferenceM(T_initial, r.T_lidar_camera);
   return r;
 }
 
@@ -382,7 +511,7 @@ TrialsResult runPerturbationTrials(const NidCalibrator& calibrator, const Pose& 
   if (trials < 1) throw std::invalid_argument("runPerturbationTrials: trials must be >= 1");
   TrialsResult tr;
   for (int k = 0; k < trials; ++k)
-    tr.trials.push_back(calibrator.refine(randomPerturbation(T_centre, rot_deg, trans_m, seed * 7919ULL + k)));
+    tr.trials.push_back(calibrator.refine(randomPerturbation(T_centre, rot_deg, trans_m, seed * 7919ULL + k), {}, T_centre));
   const int n = trials;
   std::vector<double> score(n, 0.0);
   for (int i = 0; i < n; ++i)

@@ -31,8 +31,15 @@ TEST(LidarCamera, RefinementRecoversAPerturbation) {
   const CameraModel cam = smallCamera();
   const Pose truth = testing::lidarCameraTruth();
   const Pose guess = randomPerturbation(truth, 1.0, 0.02, 5);
-  NidCalibrator c({testing::twoPlaneFrame(cam, truth)}, cam, guess, fastOptions());
+  // The 160 px camera cannot resolve every axis to the observability tolerance (0.4 deg per
+  // pixel): the optimum itself is checked here, the holding in AxesNotObservedStayAtTheGuess.
+  LidarCameraOptions o = fastOptions();
+  o.hold_unobserved = false;
+  NidCalibrator c({testing::twoPlaneFrame(cam, truth)}, cam, guess, o);
   const LidarCameraResult r = c.refine(guess);
+  EXPECT_TRUE(r.T_lidar_camera.isApprox(r.T_optimum));
+  EXPECT_TRUE(r.observability_assessed);
+  EXPECT_GE(r.finals.size(), 2u);
   EXPECT_LT(r.nid_final, r.nid_initial);
   EXPECT_LT(rotationDifferenceDeg(r.T_lidar_camera, truth), 0.15);
   EXPECT_LT(translationDifferenceM(r.T_lidar_camera, truth), 0.01);
@@ -44,6 +51,33 @@ TEST(LidarCamera, RefinementRecoversAPerturbation) {
   EXPECT_EQ(ov.size(), cv::Size(cam.width, cam.height));
   EXPECT_EQ(ov.type(), CV_8UC3);
   EXPECT_FALSE(drawLandscape(axes).empty());
+}
+
+TEST(LidarCamera, AxesNotObservedStayAtTheGuess) {
+  const CameraModel cam = smallCamera();
+  const Pose truth = testing::lidarCameraTruth();
+  const Pose guess = randomPerturbation(truth, 1.0, 0.02, 5);
+  LidarCameraOptions o = fastOptions();
+  o.observability.tolerance_translation_m = 1e-7;  // the two starts do not agree this closely on every axis
+  NidCalibrator c({testing::twoPlaneFrame(cam, truth)}, cam, guess, o);
+  std::vector<RefineProgress> seen;
+  const LidarCameraResult r = c.refine(guess, [&](const RefineProgress& p) { seen.push_back(p); });
+  ASSERT_TRUE(r.observability_assessed);
+  const auto x = axisCoordinates(guess, r.T_lidar_camera), x_opt = axisCoordinates(guess, r.T_optimum);
+  for (int a = 0; a < 6; ++a) {
+    if (r.observability.axes[a].observed)
+      EXPECT_NEAR(x(a), x_opt(a), 1e-9) << r.observability.axes[a].name;
+    else
+      EXPECT_NEAR(x(a), 0.0, 1e-9) << r.observability.axes[a].name;
+  }
+  EXPECT_FALSE(r.observability.allObserved());
+  ASSERT_FALSE(r.warnings.empty());
+  EXPECT_NE(r.warnings.back().find("kept at the guess"), std::string::npos) << r.warnings.back();
+  // Progress: every Nelder-Mead run and the observability step, in order, ending complete.
+  ASSERT_GE(seen.size(), 3u);
+  EXPECT_EQ(seen.front().done, 0);
+  EXPECT_EQ(seen.back().done, seen.back().total);
+  for (std::size_t i = 1; i < seen.size(); ++i) EXPECT_GE(seen[i].done, seen[i - 1].done);
 }
 
 TEST(LidarCamera, TrustRegionBoundsTheResult) {
@@ -170,6 +204,47 @@ TEST(LidarCamera, MapFramesFromScansAndTrajectory) {
   EXPECT_NEAR(frames[0].points_lidar[0].x(), 2.5, 1e-4);
   io::Recording none;
   EXPECT_THROW(buildMapFrames(none, traj, calib, o), std::runtime_error);
+}
+
+TEST(LidarCamera, MapFramesPreferImagesTheMapCovers) {
+  // Four images 5 s apart, a static rig; the scans around images 2 and 3 fill the view, the one
+  // around image 1 has a single point in it, the one around image 0 sees only behind the camera.
+  Calibration calib;
+  calib.camera = smallCamera();
+  io::Recording rec;
+  const TimeNs t0 = 1'000'000'000'000LL, step = 5'000'000'000LL;
+  const Trajectory traj({{t0 - step, Pose::Identity()}, {t0 + 4 * step, Pose::Identity()}});
+  for (int k = 0; k < 4; ++k) {
+    LidarScan s;
+    s.stamp = t0 + k * step;
+    s.has_point_times = false;
+    const int n = k >= 2 ? 15 : 1;
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) {
+        const float x = n == 1 ? 0.f : -1.5f + 3.f * i / (n - 1), y = n == 1 ? 0.f : -1.1f + 2.2f * j / (n - 1);
+        s.points.push_back({x, y, k == 0 ? -3.f : 3.f, 10.f, 0.f, 0});
+      }
+    rec.scans.push_back(s);
+    ImageFrame img;
+    img.stamp = s.stamp;
+    img.image = cv::Mat(120, 160, CV_8UC1, cv::Scalar(0));
+    rec.images.push_back(img);
+  }
+  MapFrameOptions o;
+  o.frames = 2;
+  o.candidates = 4;
+  MapFramesReport rep;
+  const auto frames = buildMapFrames(rec, traj, calib, o, &rep);
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_EQ(frames[0].points_lidar.size(), 225u);
+  EXPECT_EQ(frames[1].points_lidar.size(), 225u);
+  ASSERT_EQ(rep.coverage.size(), 2u);
+  EXPECT_GT(rep.coverage[0], 0.05);  // scored on every 16th point: 14 of 225 here
+  // Evenly spread instead (candidates 0): images 0 and 2.
+  o.candidates = 0;
+  const auto even = buildMapFrames(rec, traj, calib, o);
+  ASSERT_EQ(even.size(), 2u);
+  EXPECT_EQ(even[0].points_lidar.size(), 1u);
 }
 
 TEST(Pjlab, ReadersNameTheFile) {

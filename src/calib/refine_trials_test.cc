@@ -15,7 +15,12 @@ namespace {
 namespace fs = std::filesystem;
 
 CameraModel smallCamera() { return testing::smallCamera(false); }
-LidarCameraOptions fastOptions() { return testing::fastNidOptions(1, 1); }
+/// The medoid machinery, free of the observability hold (lidar_camera_test.cc tests that).
+LidarCameraOptions fastOptions() {
+  LidarCameraOptions o = testing::fastNidOptions(1, 1);
+  o.hold_unobserved = false;
+  return o;
+}
 
 TEST(RefineTrials, MedoidIsATrialAndChangesReferToTheGuess) {
   const CameraModel cam = smallCamera();

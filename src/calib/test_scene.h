@@ -33,6 +33,11 @@ inline LidarCameraOptions fastNidOptions(int starts, int carry) {
   o.starts = starts;
   o.carry = carry;
   o.zbuffer_cell_px = 2;
+  // A 160 px camera resolves about 0.4 deg per pixel: observability at that scale.
+  o.observability.tolerance_rotation_deg = 0.5;
+  o.observability.tolerance_translation_m = 0.01;
+  o.observability.box_rotation_deg = 1.5;
+  o.observability.box_translation_m = 0.03;
   return o;
 }
 
