@@ -50,6 +50,7 @@ add_subdirectory(src/app)
 # The end-to-end test runs the demo, whose segmentation stage needs LibTorch.
 if(CRACKSCAN_BUILD_TESTS AND CRACKSCAN_WITH_TORCH)
   add_subdirectory(tests/e2e)
+  add_subdirectory(tests/bad_recordings)
 endif()
 if(CRACKSCAN_BUILD_BENCHMARKS)
   add_subdirectory(bench)

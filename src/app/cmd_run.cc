@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -24,7 +25,7 @@ namespace fs = std::filesystem;
 struct RunArgs {
   std::string recording, calib, out, gt, sam_checkpoint, from, to, config, trajectory, gt_masks, frame;
   double downscale = 0;
-  bool print_config = false, markdown = false, json = false;
+  bool print_config = false, markdown = false, json = false, resume = false;
 };
 
 struct DemoArgs {
@@ -58,7 +59,13 @@ pipeline::RunInputs runInputs(const std::string& recording, const std::string& c
 }
 
 void runCommand(const RunArgs& a) {
-  pipeline::PipelineOptions o = a.config.empty() ? pipeline::PipelineOptions{} : pipeline::loadPipelineOptions(a.config);
+  // --resume without option flags continues with the interrupted run's effective options.
+  const std::string resumed_config = (fs::path(a.out) / "config.yaml").string();
+  const bool options_given = !a.config.empty() || a.downscale > 0 || !a.sam_checkpoint.empty() || !a.gt_masks.empty();
+  const bool reuse_config = a.resume && !options_given && !a.out.empty() && fs::exists(resumed_config);
+  pipeline::PipelineOptions o = reuse_config      ? pipeline::loadPipelineOptions(resumed_config)
+                                : a.config.empty() ? pipeline::PipelineOptions{}
+                                                   : pipeline::loadPipelineOptions(a.config);
   if (a.downscale > 0) o.segmentation.downscale = a.downscale;
   if (!a.sam_checkpoint.empty()) o.refinement.method = "sam", o.refinement.sam_checkpoint = a.sam_checkpoint;
   if (!a.gt_masks.empty()) o.segmentation.masks_dir = a.gt_masks;
@@ -68,13 +75,18 @@ void runCommand(const RunArgs& a) {
     return;
   }
   if (a.out.empty()) throw CLI::ValidationError("run", "--out is required");
-  if (a.calib.empty()) throw CLI::ValidationError("run", "--calib is required");
+  if (a.resume && !a.from.empty()) throw CLI::ValidationError("run", "--resume and --from exclude each other");
+  if (a.calib.empty() && !a.resume) throw CLI::ValidationError("run", "--calib is required");
   pipeline::RunInputs in = runInputs(a.recording, a.calib, a.out, a.gt, a.config, a.frame);
   in.trajectory = a.trajectory;
+  in.resume = a.resume;
   if (!a.from.empty()) in.from = pipeline::stageFromString(a.from);
   if (!a.to.empty()) in.to = pipeline::stageFromString(a.to);
-  if (a.recording.empty() && pipeline::needsRecording(in))
+  if (a.recording.empty() && !a.resume && pipeline::needsRecording(in))
     throw CLI::ValidationError("run", "--recording is required (unless resuming from a stage after the last one that reads it)");
+  // A file-size limit (ulimit -f) must fail the write with EFBIG and a message naming the file,
+  // not kill the run with SIGXFSZ.
+  std::signal(SIGXFSZ, SIG_IGN);
   printRun(pipeline::runPipeline(in, o), a.out, a.gt, a.json);
 }
 
@@ -123,6 +135,9 @@ void addRunCommand(CLI::App& app) {
   cmd->add_option("--sam-checkpoint", a->sam_checkpoint, "SAM checkpoint: refinement.method sam")->check(CLI::ExistingFile);
   cmd->add_option("--from", a->from, "resume from this stage (" + stageList() + ")");
   cmd->add_option("--to", a->to, "stop after this stage");
+  cmd->add_flag("--resume", a->resume,
+                "continue an interrupted run in --out after its last complete stage (OUT/manifest.json); the "
+                "inputs and options default to the interrupted run's");
   cmd->add_option("--config", a->config, "pipeline options YAML (see --print-config)")->check(CLI::ExistingFile);
   cmd->add_option("--trajectory", a->trajectory, "TUM T_world_imu trajectory: skip the odometry")->check(CLI::ExistingFile);
   cmd->add_option("--frame", a->frame, "frame YAML of cloud.las, cracks.geojson (docs/frames.md)")->check(CLI::ExistingFile);

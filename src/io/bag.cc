@@ -232,6 +232,7 @@ class BagWriter final : public RecordingWriter {
   void put(const std::string& topic, TimeNs t, const M& m) {
     if (closed_) throw std::logic_error(path_ + ": write after close");
     try {
+      if (options_.monotonic_record_time) t = latest_ = std::max(latest_, t);
       bag_.write(topic, bagTime(t), m);
     } catch (const rosbag::BagException& e) {
       throw std::runtime_error(path_ + ": writing " + topic + " at " + formatStampSeconds9(t) + ": " + e.what());
@@ -244,6 +245,7 @@ class BagWriter final : public RecordingWriter {
   rosbag::Bag bag_;
   bool closed_ = false;
   std::uint32_t seq_lidar_ = 0, seq_imu_ = 0, seq_image_ = 0;
+  TimeNs latest_ = 0;  ///< monotonic_record_time
 };
 
 }  // namespace
@@ -346,6 +348,10 @@ class BagStructureCheck {
     if (op(fields, 13) != 0x03) throw corrupt(13, "the first record is not the bag header");
     const std::uint64_t index_pos = u64(fields, "index_pos", 13);
     if (index_pos == 0) return;
+    // A closed bag without any message has its (empty) index at its very end.
+    const auto chunks = fields.find("chunk_count");
+    if (index_pos == size_ && chunks != fields.end() && chunks->second == std::string(4, '\0'))
+      throw std::runtime_error(path_ + ": empty recording (the bag holds no messages and no topics)");
     if (index_pos >= size_)
       throw std::runtime_error(path_ + ": bag is truncated: its index starts at byte " + std::to_string(index_pos) +
                                " of a " + std::to_string(size_) + "-byte file");
@@ -470,8 +476,8 @@ ReadReport streamBag(const std::string& path, const RecordingHandlers& handlers,
   try {
     bag.open(path, rosbag::bagmode::Read);
   } catch (const rosbag::BagUnindexedException&) {
-    throw std::runtime_error(path + ": bag is truncated or was not closed (no index); "
-                                    "repair it with `rosbag reindex` and read the .orig-free copy");
+    throw std::runtime_error(path + ": bag is truncated or was not closed (no index); repair it with "
+                                    "`rosbag reindex` (which keeps the original as <name>.orig.bag)");
   } catch (const rosbag::BagException& e) {
     throw std::runtime_error(path + ": cannot read bag (truncated or not a ROS1 bag?): " + e.what());
   }
@@ -500,10 +506,9 @@ ReadReport streamBag(const std::string& path, const RecordingHandlers& handlers,
       const std::string alt = endsWith(image_topic, "/compressed")
                                   ? image_topic.substr(0, image_topic.size() - 11)
                                   : image_topic + "/compressed";
-      if (types.count(alt)) {
-        rep.warn("image topic", path + ": image topic " + image_topic + " not found, reading " + alt);
-        image_topic = alt;
-      }
+      // The usual layout of a rig that records only one of the two: not worth a warning (inspect
+      // lists the topic read).
+      if (types.count(alt)) image_topic = alt;
     }
     require(image_topic, {"sensor_msgs/Image", "sensor_msgs/CompressedImage"});
   }
@@ -532,9 +537,8 @@ ReadReport streamBag(const std::string& path, const RecordingHandlers& handlers,
                  fmt.find("png") == std::string::npos) {
         why = "unknown CompressedImage format '" + m->format + "'";
       } else {
-        fr.image = cv::imdecode(m->data, cv::IMREAD_UNCHANGED);
-        if (fr.image.empty()) why = "cannot decode " + m->format + " data";
-        else if (fr.image.channels() == 4) cv::cvtColor(fr.image, fr.image, cv::COLOR_BGRA2BGR);
+        fr.image = decodeCompressed(m->data.data(), m->data.size(), &why);
+        if (fr.image.empty()) why = m->format + ": " + why;
         // image_transport names the source encoding first ("rgb8; jpeg compressed bgr8"):
         // OpenCV decodes colour JPEG/PNG to BGR either way, so no swap is needed.
       }

@@ -4,9 +4,12 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <memory>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -127,7 +130,7 @@ class FolderWriter final : public RecordingWriter {
     for (int i = 0; i < 3; ++i) line += "," + num(s.acc[i]);
     line += zeros9 + "\n";
     imu_ << line;
-    if (!imu_) throw std::runtime_error(tmp_ + "/imu.csv: write failed (disk full?)");
+    if (!imu_) throw std::runtime_error(tmp_ + "/imu.csv: write failed (" + std::strerror(errno) + ")");
   }
 
   void write(const ImageFrame& f) override {
@@ -143,7 +146,7 @@ class FolderWriter final : public RecordingWriter {
   void close() override {
     check();
     imu_.close();
-    if (!imu_) throw std::runtime_error(tmp_ + "/imu.csv: write failed");
+    if (!imu_) throw std::runtime_error(tmp_ + "/imu.csv: write failed (" + std::strerror(errno) + ")");
     std::error_code ec;
     if (!fs::exists(dir_, ec)) {
       if (fs::path(dir_).has_parent_path()) ensureDirectory(fs::path(dir_).parent_path().string());
@@ -371,13 +374,15 @@ ReadReport streamFolder(const std::string& dir, const RecordingHandlers& handler
       images.push(stamp, [&, file, stamp] {
         ImageFrame fr;
         fr.stamp = stamp;
-        fr.image = cv::imread(file, cv::IMREAD_UNCHANGED);
+        std::ifstream in(file, std::ios::binary);
+        const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        std::string why = "empty file";
+        if (!bytes.empty()) fr.image = decodeCompressed(bytes.data(), bytes.size(), &why);
         if (fr.image.empty()) {
           ++report.skipped_images;
-          rep.warn("image read", file + ": cannot decode; skipped");
+          rep.warn("image read", file + ": " + why + "; skipped");
           return;
         }
-        if (fr.image.channels() == 4) cv::cvtColor(fr.image, fr.image, cv::COLOR_BGRA2BGR);
         ++report.images;
         if (handlers.on_image) handlers.on_image(fr);
       });

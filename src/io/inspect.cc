@@ -26,6 +26,12 @@ std::string rosFieldType(std::uint8_t d) {
   return d <= 8 ? kNames[d] : "?";
 }
 
+std::string fixed3(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3f", v);
+  return b;
+}
+
 void listBag(const std::string& path, const ReadOptions& o, RecordingInfo* info) {
   detail::checkBagStructure(path);  // librosbag trusts record lengths (bag.cc)
   rosbag::Bag bag;
@@ -51,6 +57,10 @@ void listBag(const std::string& path, const ReadOptions& o, RecordingInfo* info)
         break;
       }
     }
+  } catch (const rosbag::BagUnindexedException&) {
+    // As the reader says it (bag.cc).
+    throw std::runtime_error(path + ": bag is truncated or was not closed (no index); repair it with "
+                                    "`rosbag reindex` (which keeps the original as <name>.orig.bag)");
   } catch (const rosbag::BagException& e) {
     throw std::runtime_error(path + ": cannot read bag (truncated or not a ROS1 bag?): " + e.what());
   }
@@ -108,16 +118,60 @@ RecordingInfo inspectRecording(const std::string& path, const ReadOptions& optio
   struct Acc {
     std::size_t n = 0;
     TimeNs first = 0, last = 0;
+    std::vector<TimeNs> stamps;  ///< for the gap check
     void add(TimeNs t) {
       if (n++ == 0) first = t;
       last = t;
+      stamps.push_back(t);
     }
   } scans, imu, images;
   RecordingHandlers h;
+  double acc_norm_sum = 0;
   h.on_scan = [&](const LidarScan& s) { scans.add(s.stamp); };
-  h.on_imu = [&](const ImuSample& s) { imu.add(s.t); };
+  h.on_imu = [&](const ImuSample& s) {
+    imu.add(s.t);
+    acc_norm_sum += s.acc.norm();
+  };
   h.on_image = [&](const ImageFrame& f) { images.add(f.stamp); };
   info.report = streamRecording(path, h, options);
+  auto& warnings = info.report.warnings;
+  const auto& tp = options.topics;
+  const std::string lidar_name = info.is_bag ? tp.lidar : "lidar/", imu_name = info.is_bag ? tp.imu : "imu.csv";
+  // The image stream's name as listed (the topic may have fallen back to ".../compressed").
+  std::string image_name = info.is_bag ? tp.image : "images/";
+  for (const auto& st : info.streams)
+    if (info.is_bag && st.name == tp.image + "/compressed") image_name = st.name;
+  // Gaps: a step of more than 1.8 median periods (one dropped frame doubles it; a clock jump, a
+  // lost sensor).
+  auto gaps = [&](const Acc& a, const std::string& name) {
+    if (a.stamps.size() < 3) return;
+    std::vector<TimeNs> d;
+    for (std::size_t i = 1; i < a.stamps.size(); ++i) d.push_back(a.stamps[i] - a.stamps[i - 1]);
+    std::vector<TimeNs> sorted = d;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const TimeNs median = sorted[sorted.size() / 2];
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < d.size(); ++i)
+      if (median > 0 && 5 * d[i] > 9 * median && ++n <= 5)
+        warnings.push_back(name + ": gap of " + fixed3(toSeconds(d[i])) + " s after " +
+                           detail::formatStampSeconds9(a.stamps[i]) + " (median period " + fixed3(toSeconds(median)) +
+                           " s)");
+    if (n > 5) warnings.push_back("... and " + std::to_string(n - 5) + " more gaps in " + name);
+  };
+  if (scans.n == 0) warnings.push_back(lidar_name + ": no LiDAR scans");
+  if (imu.n == 0) warnings.push_back(imu_name + ": no IMU samples");
+  if (options.read_images && images.n == 0) warnings.push_back(image_name + ": no images");
+  gaps(scans, lidar_name);
+  gaps(imu, imu_name);
+  if (options.read_images) gaps(images, image_name);
+  // Gravity alone is 9.81 m/s^2: a mean near 1 is an IMU reporting in g.
+  if (imu.n >= 10) {
+    const double mean = acc_norm_sum / static_cast<double>(imu.n);
+    if (mean > 0.5 && mean < 2.0)
+      warnings.push_back(imu_name + ": mean |linear_acceleration| is " + fixed3(mean) + " m/s^2 over " +
+                         std::to_string(imu.n) + " samples: the IMU reports in g? (--imu-acc-in-g, calibration "
+                         "imu_acc_in_g)");
+  }
 
   auto fill = [&](const Acc& a, std::initializer_list<std::string> names) {
     // First name present wins (the image topic falls back to ".../compressed" only when absent).

@@ -1,6 +1,7 @@
 #include "io/recording.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -44,8 +45,11 @@ void StampOrderer::push(TimeNs stamp, Deliver deliver) {
   if (heap_.empty() && !have_last_) max_stamp_ = stamp;
   if (stamp < max_stamp_ && !reversed_warned_) {
     reversed_warned_ = true;
+    char back[32];
+    std::snprintf(back, sizeof back, "%.3f", toSeconds(max_stamp_ - stamp));
     reporter_->warn(what_ + " order", what_ + ": stamps not monotonic (" + formatStampSeconds9(stamp) +
-                                          " after " + formatStampSeconds9(max_stamp_) + "); sorted");
+                                          " after " + formatStampSeconds9(max_stamp_) + ", " + back +
+                                          " s back); sorted");
   }
   max_stamp_ = std::max(max_stamp_, stamp);
   heap_.push({stamp, seq_++, std::move(deliver)});
@@ -173,6 +177,8 @@ void reportScan(Reporter* reporter, const std::string& source, const LidarScan& 
   if (stats.dropped_nan > 0)
     reporter->warn(source + " nan", at + ": dropped " + std::to_string(stats.dropped_nan) +
                                         " points with non-finite position or time");
+  if (scan.points.empty())
+    reporter->warn(source + " empty", at + ": no points (an empty sweep; the odometry predicts over it with the IMU)");
   if (stats.time_kind == PointTimeKind::kNone)
     reporter->warn(source + " no time", at + ": no per-point time field (timestamp, time or t); "
                                              "has_point_times = false, motion cannot be undistorted");
@@ -180,6 +186,31 @@ void reportScan(Reporter* reporter, const std::string& source, const LidarScan& 
     reporter->warn(source + " time range",
                    at + ": " + std::to_string(stats.offsets_beyond_1s) + " points have |time - stamp| > 1 s "
                    "in field '" + stats.time_field + "' (wrong time convention?)");
+}
+
+cv::Mat decodeCompressed(const std::uint8_t* data, std::size_t size, std::string* why) {
+  const bool jpeg = size >= 2 && data[0] == 0xFF && data[1] == 0xD8;
+  if (jpeg) {
+    std::size_t n = size;
+    while (n > 2 && data[n - 1] == 0) --n;  // some writers pad
+    if (n < 4 || data[n - 2] != 0xFF || data[n - 1] != 0xD9) {
+      *why = "JPEG data cut off (no end-of-image marker, " + std::to_string(size) + " bytes)";
+      return {};
+    }
+  }
+  cv::Mat m;
+  try {
+    m = cv::imdecode(cv::Mat(1, static_cast<int>(size), CV_8UC1, const_cast<std::uint8_t*>(data)), cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception&) {
+    m.release();
+  }
+  if (m.empty()) {
+    *why = std::string("cannot decode ") + (jpeg ? "JPEG" : size >= 4 && data[1] == 'P' ? "PNG" : "image") + " data (" +
+           std::to_string(size) + " bytes)";
+    return {};
+  }
+  if (m.channels() == 4) cv::cvtColor(m, m, cv::COLOR_BGRA2BGR);
+  return m;
 }
 
 void finishImu(ImuSample* s, const ReadOptions& options) {

@@ -55,6 +55,10 @@ struct WriteOptions {
   std::string image_encoding;
   int jpeg_quality = 95;  ///< [0-100] for JPEG (CompressedImage and folder images)
   std::string lidar_frame = "lidar", imu_frame = "imu", camera_frame = "camera";  ///< header.frame_id
+  /// Bags: record (receive) time = the latest header stamp written so far instead of the message's
+  /// own stamp, like a recorder whose clock runs on while a sensor's stamps go back (tests of
+  /// out-of-order stamps and clock jumps; readers use header stamps either way).
+  bool monotonic_record_time = false;
 };
 
 /// Streaming writer (the simulator writes minutes of 12 MP images without holding them).

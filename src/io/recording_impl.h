@@ -91,6 +91,10 @@ struct DecodeStats;
 /// Books a decoded scan's NaN count and time-convention warnings; `source` names topic or file.
 void reportScan(Reporter* reporter, const std::string& source, const LidarScan& scan,
                 const DecodeStats& stats);
+/// Decodes JPEG/PNG bytes (colour to BGR, alpha dropped); empty and *why set when they cannot be
+/// decoded, or when a JPEG lacks its end-of-image marker: libjpeg decodes a cut-off JPEG without
+/// error and fills the missing rows with grey, which would pass for a valid image.
+cv::Mat decodeCompressed(const std::uint8_t* data, std::size_t size, std::string* why);
 /// Applies ReadOptions::imu_acc_in_g and replaces an all-zero/invalid orientation by identity.
 void finishImu(ImuSample* s, const ReadOptions& options);
 

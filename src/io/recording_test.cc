@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
+#include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/Imu.h>
 #include <sensor_msgs/PointCloud2.h>
@@ -175,10 +176,11 @@ TEST(Bag, CompressedImages) {
     wo.compress_images = true;
     wo.image_format = fmt;
     writeBag(d / "a.bag", rec, wo);
-    // Default topics read /hikrobot_camera/rgb, which falls back to .../compressed with a note.
+    // Default topics read /hikrobot_camera/rgb, which falls back to .../compressed: the usual
+    // layout of a rig that records only one of them, so without a warning.
     const Recording back = readRecording(d / "a.bag");
     ASSERT_EQ(back.images.size(), rec.images.size());
-    EXPECT_TRUE(hasWarning(back.report, "/hikrobot_camera/rgb/compressed"));
+    EXPECT_TRUE(back.report.warnings.empty()) << allWarnings(back.report);
     ReadOptions ro;
     ro.topics.image = "/hikrobot_camera/rgb/compressed";
     const Recording exact = readRecording(d / "a.bag", ro);
@@ -486,7 +488,7 @@ TEST(Recording, KindWithoutHandlerIsNotRead) {
   const Recording rec = makeRecording(5, 40, 2);
   writeFolder(d / "rec", rec);
   writeBag(d / "rec.bag", rec);
-  for (const std::string path : {d / "rec", d / "rec.bag"}) {
+  for (const std::string& path : {d / "rec", d / "rec.bag"}) {
     std::size_t images = 0;
     RecordingHandlers h;
     h.on_image = [&](const ImageFrame&) { ++images; };
@@ -772,6 +774,125 @@ TEST(Bag, BigEndianMono16AndPaddedStep) {
   ASSERT_EQ(im.type(), CV_16UC1);
   EXPECT_EQ(im.at<std::uint16_t>(0, 0), 0x0102);
   EXPECT_EQ(im.at<std::uint16_t>(1, 1), 0x0708);
+}
+
+// Bad-recording catalogue (tests/bad_recordings): the reader's side of each case.
+
+TEST(Bag, EmptyRecordingIsNamedNotTruncated) {
+  TempDir d;
+  auto w = openBagWriter(d / "empty.bag");
+  w->close();
+  try {
+    readRecording(d / "empty.bag");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("empty recording"), std::string::npos) << e.what();
+  }
+}
+
+// A recorder's clock runs on while the sensor's stamps go back: the reader sorts and says by how much.
+TEST(Bag, MonotonicRecordTimeShowsOutOfOrderStamps) {
+  TempDir d;
+  const Recording rec = makeRecording(4, 5, 0);
+  WriteOptions wo;
+  wo.monotonic_record_time = true;
+  auto w = openBagWriter(d / "a.bag", wo);
+  for (int i : {0, 2, 1, 3}) w->write(rec.scans[i]);
+  for (const auto& s : rec.imu) w->write(s);
+  w->close();
+  ReadOptions ro;
+  ro.read_images = false;
+  std::vector<TimeNs> got;
+  RecordingHandlers h;
+  h.on_scan = [&](const LidarScan& s) { got.push_back(s.stamp); };
+  const ReadReport r = streamRecording(d / "a.bag", h, ro);
+  ASSERT_EQ(got.size(), 4u);
+  EXPECT_TRUE(std::is_sorted(got.begin(), got.end()));
+  EXPECT_TRUE(hasWarning(r, "stamps not monotonic", "0.100 s back); sorted")) << allWarnings(r);
+}
+
+TEST(Bag, EmptySweepIsWarned) {
+  TempDir d;
+  Recording rec = makeRecording(3, 20, 0);
+  rec.scans[1].points.clear();
+  writeBag(d / "a.bag", rec);
+  ReadOptions ro;
+  ro.read_images = false;
+  const Recording back = readRecording(d / "a.bag", ro);
+  ASSERT_EQ(back.scans.size(), 3u);
+  EXPECT_TRUE(back.scans[1].points.empty());
+  EXPECT_TRUE(hasWarning(back.report, "1700000000.223456000: no points")) << allWarnings(back.report);
+}
+
+// libjpeg decodes a cut-off JPEG without error (grey rows): the reader refuses it by its missing
+// end marker, in folders and in CompressedImage messages; a broken PNG fails its CRC.
+TEST(Folder, CutOffJpegAndBrokenPngAreSkipped) {
+  TempDir d;
+  const Recording rec = makeRecording(3, 20, 3);
+  writeFolder(d / "rec", rec);
+  std::vector<fs::path> imgs;
+  for (const auto& e : fs::directory_iterator(d / "rec/images")) imgs.push_back(e.path());
+  std::sort(imgs.begin(), imgs.end());
+  ASSERT_EQ(imgs.size(), 3u);
+  fs::resize_file(imgs[1], fs::file_size(imgs[1]) / 2);
+  const cv::Mat cut = cv::imread(imgs[1].string(), cv::IMREAD_UNCHANGED);
+  EXPECT_FALSE(cut.empty()) << "OpenCV refuses a cut-off JPEG now: the end-marker check may be redundant";
+  Recording back = readRecording(d / "rec");
+  EXPECT_EQ(back.images.size(), 2u);
+  EXPECT_EQ(back.report.skipped_images, 1u);
+  EXPECT_TRUE(hasWarning(back.report, imgs[1].filename().string(), "JPEG data cut off")) << allWarnings(back.report);
+
+  WriteOptions png;
+  png.image_format = "png";
+  writeFolder(d / "png", rec, png);
+  imgs.clear();
+  for (const auto& e : fs::directory_iterator(d / "png/images")) imgs.push_back(e.path());
+  std::sort(imgs.begin(), imgs.end());
+  fs::resize_file(imgs[0], fs::file_size(imgs[0]) / 2);
+  back = readRecording(d / "png");
+  EXPECT_EQ(back.report.skipped_images, 1u);
+  EXPECT_TRUE(hasWarning(back.report, imgs[0].filename().string(), "cannot decode PNG")) << allWarnings(back.report);
+}
+
+TEST(Bag, CutOffCompressedJpegIsSkipped) {
+  TempDir d;
+  const Recording rec = makeRecording(3, 20, 2);
+  WriteOptions wo;
+  wo.compress_images = true;
+  writeBag(d / "a.bag", rec, wo);
+  // Rewrite the bag with the second image's data cut in half.
+  rosbag::Bag in(d / "a.bag", rosbag::bagmode::Read), out(d / "b.bag", rosbag::bagmode::Write);
+  int images = 0;
+  for (const rosbag::MessageInstance& mi : rosbag::View(in)) {
+    if (auto m = mi.instantiate<sensor_msgs::CompressedImage>()) {
+      if (images++ == 1) m->data.resize(m->data.size() / 2);
+      out.write(mi.getTopic(), mi.getTime(), *m);
+    } else if (auto s = mi.instantiate<sensor_msgs::PointCloud2>()) {
+      out.write(mi.getTopic(), mi.getTime(), *s);
+    } else if (auto u = mi.instantiate<sensor_msgs::Imu>()) {
+      out.write(mi.getTopic(), mi.getTime(), *u);
+    }
+  }
+  in.close();
+  out.close();
+  const Recording back = readRecording(d / "b.bag");
+  EXPECT_EQ(back.images.size(), 1u);
+  EXPECT_TRUE(hasWarning(back.report, "JPEG data cut off")) << allWarnings(back.report);
+  EXPECT_TRUE(back.report.warnings.size() == 1u) << allWarnings(back.report);  // no topic-fallback warning
+}
+
+TEST(Inspect, GapsAndImuInG) {
+  TempDir d;
+  Recording rec = makeRecording(10, 60, 0);
+  rec.imu.erase(rec.imu.begin() + 20, rec.imu.begin() + 30);  // 55 ms without IMU
+  for (auto& s : rec.imu) s.acc /= 9.80665;
+  writeBag(d / "a.bag", rec);
+  ReadOptions ro;
+  ro.read_images = false;
+  const RecordingInfo info = inspectRecording(d / "a.bag", ro);
+  EXPECT_TRUE(hasWarning(info.report, "/wit/imu: gap of 0.055 s after 1700000000.218456007")) << allWarnings(info.report);
+  EXPECT_TRUE(hasWarning(info.report, "the IMU reports in g")) << allWarnings(info.report);
+  EXPECT_FALSE(hasWarning(info.report, "/Pandar/XT32_M2X/pandar: gap")) << allWarnings(info.report);
 }
 
 }  // namespace

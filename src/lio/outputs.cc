@@ -1,5 +1,6 @@
 #include "lio/outputs.h"
 
+#include <cerrno>
 #include <cstring>
 #include <iomanip>
 #include <sstream>
@@ -178,7 +179,7 @@ void DenseMapWriter::add(const DensePoints& d, std::uint32_t scan) {
     std::memcpy(r + 20, &d.time_s[i], 8);
   }
   if (std::fwrite(buf.data(), 1, buf.size(), body_) != buf.size())
-    throw std::runtime_error("write failed: " + body_path_ + " (disk full?)");
+    throw std::runtime_error("write failed: " + body_path_ + " (" + std::strerror(errno) + ")");
   count_ += d.p_world.size();
 }
 

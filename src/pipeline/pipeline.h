@@ -24,6 +24,11 @@ struct RunInputs {
   std::string gt_dir;          ///< optional simulator ground-truth folder (crackscan simulate --out)
   std::string trajectory;      ///< optional TUM T_world_imu (IMU clock): replaces the odometry
   std::optional<Stage> from;   ///< resume from this stage (earlier outputs must exist)
+  /// --resume: continue after the last stage that OUT/manifest.json records as complete (the
+  /// manifest is rewritten atomically after each stage, and before a stage's folder is emptied).
+  /// Empty inputs above are taken from the manifest; given ones and the options must match the
+  /// interrupted run's. Excludes `from`.
+  bool resume = false;
   std::optional<Stage> to;     ///< stop after this stage
   std::string config_file;     ///< recorded in the manifest and report
   /// Optional --frame YAML (core/output_frame.h): the frame and units of the exports (cloud.las,

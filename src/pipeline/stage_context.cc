@@ -9,6 +9,7 @@
 #include <fstream>
 #include <stdexcept>
 
+#include "core/atomic_file.h"
 #include "io/tum.h"
 
 namespace crackscan::pipeline {
@@ -44,6 +45,13 @@ cv::Mat readImageOrThrow(const std::string& p, int flags) {
   cv::Mat m = cv::imread(p, flags);
   if (m.empty()) throw std::runtime_error(p + ": cannot read image");
   return m;
+}
+
+void writeImage(const std::string& p, const cv::Mat& image, const std::vector<int>& params) {
+  std::vector<std::uint8_t> buf;
+  const std::string ext = fs::path(p).extension().string();
+  if (!cv::imencode(ext, image, buf, params)) throw std::runtime_error(p + ": cannot encode image as " + ext);
+  writeFileAtomically(p, std::string(buf.begin(), buf.end()));
 }
 
 nlohmann::json readJson(const std::string& p) { return readJsonFile(p); }

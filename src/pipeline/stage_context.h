@@ -46,6 +46,9 @@ struct StageContext {
 /// Fast PNG (level 1): full-resolution images and maps at the default level took about a second each.
 const std::vector<int>& fastPng();
 cv::Mat readImageOrThrow(const std::string& path, int flags);
+/// Encodes `image` by the extension of `path` and writes it atomically (core/atomic_file.h):
+/// throws naming the file when it cannot be encoded or written (disk full), never leaves half a file.
+void writeImage(const std::string& path, const cv::Mat& image, const std::vector<int>& params = {});
 nlohmann::json readJson(const std::string& path);
 
 }  // namespace crackscan::pipeline

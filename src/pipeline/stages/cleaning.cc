@@ -21,6 +21,14 @@ void run(StageContext& ctx) {
                "MLS {} ({} m)",
                dense.size(), cr.after_view_crop, c.crop, cr.after_pre_voxel, c.pre_voxel_m * 1e3, cr.crop_voxel_s,
                c.sor_k, c.sor_std_ratio, c.mls ? "on" : "off", c.mls_radius_m);
+  // No map point in any camera view: the camera looks elsewhere than the LiDAR, i.e. the extrinsics
+  // are not this rig's (or the view depth is too short for the stand-off).
+  if (c.crop == "view" && dense.size() > 0 && cr.after_view_crop == 0)
+    throw std::runtime_error(fmt::format(
+        "cleaning: none of the {} map points lies in a camera view along the trajectory within "
+        "cleaning.view_max_depth_m = {} m: check T_lidar_camera in {} (another rig's extrinsics?), or set "
+        "cleaning.crop to path or none",
+        dense.size(), c.view_max_depth_m, ctx.inputs.calibration));
   if (cr.cloud.size() == 0)
     throw std::runtime_error("cleaning left no points (crop " + c.crop + "; check cleaning.crop_* options)");
   io::writePly(ctx.own("cloud_clean.ply"), cr.cloud);

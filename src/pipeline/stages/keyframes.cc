@@ -83,8 +83,7 @@ void run(StageContext& ctx) {
     const std::string name = formatStampSeconds6(f.stamp);
     cv::Mat img = f.image;
     if (img.depth() != CV_8U) img.convertTo(img, CV_8U, 1.0 / 257);
-    if (!cv::imwrite(images + "/" + name + ".png", img, fastPng()))
-      throw std::runtime_error(ctx.path(ctx.stage.folder) + ": cannot write keyframe image " + name + ".png");
+    writeImage(images + "/" + name + ".png", img, fastPng());
     list.push_back({{"index", i}, {"stamp_ns", f.stamp}, {"name", name}, {"reason", d.reason},
                     {"translation_m", d.translation_m}, {"rotation_deg", d.rotation_deg}, {"overlap", d.overlap},
                     {"T_world_camera", poseToJson(*T)}});

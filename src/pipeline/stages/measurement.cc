@@ -96,9 +96,9 @@ void run(StageContext& ctx) {
   measure::writeInventoryCsv(run.inventory, ctx.own("cracks.csv"));
   measure::writeInventoryGeojson(run.inventory, ctx.own("cracks.geojson"), ctx.frames());
   writeFileAtomically(ctx.own("summary.json"), measure::measureSummaryJson(run) + "\n");
-  fs::copy_file(ctx.own("measurement.json"), ctx.path("cracks.json"), fs::copy_options::overwrite_existing);
-  fs::copy_file(ctx.own("cracks.csv"), ctx.path("cracks.csv"), fs::copy_options::overwrite_existing);
-  fs::copy_file(ctx.own("cracks.geojson"), ctx.path("cracks.geojson"), fs::copy_options::overwrite_existing);
+  copyFileAtomically(ctx.own("measurement.json"), ctx.path("cracks.json"));
+  copyFileAtomically(ctx.own("cracks.csv"), ctx.path("cracks.csv"));
+  copyFileAtomically(ctx.own("cracks.geojson"), ctx.path("cracks.geojson"));
   const auto& inv = run.inventory;
   const nlohmann::json maps = crackMaps(ctx, cloud, inv);
   std::string detail = fmt::format("{} cracks, {} of {} stations measured ({} keyframes)", inv.cracks.size(),

@@ -39,7 +39,7 @@ void run(StageContext& ctx) {
     for (const auto& k : kfs) {
       const std::string src = png(base_masks, k.name);
       if (!fs::exists(src)) throw std::runtime_error(src + ": base mask missing (rerun --from segmentation)");
-      fs::copy_file(src, png(masks, k.name), fs::copy_options::overwrite_existing);
+      copyFileAtomically(src, png(masks, k.name));
     }
     if (ro.method == "none") {
       ctx.record.status = "skipped";
@@ -96,7 +96,7 @@ void run(StageContext& ctx) {
       ridge_px += t.length_px;
     }
     final_px += cv::countNonZero(rr.mask);
-    cv::imwrite(png(masks, k.name), rr.mask, fastPng());
+    writeImage(png(masks, k.name), rr.mask, fastPng());
     writeFileAtomically((fs::path(log_dir) / (k.name + ".json")).string(), refine::refineLog(rr).dump(1) + "\n");
     logs.push_back({{"image", k.name}, {"crops", rr.crops.size()}, {"accepted", rr.accepted()},
                     {"rejected", rr.rejected()}, {"skipped", rr.skipped()}});

@@ -37,7 +37,7 @@ void run(StageContext& ctx) {
       const std::string m = fusion::findMask(so.masks_dir, kfs[i].stamp, kfs[i].index);
       if (m.empty()) throw std::runtime_error(so.masks_dir + ": no crack map for keyframe " + kfs[i].name + ".png");
       cv::Mat mk = fusion::readCrackMap(m);
-      cv::imwrite(masks + "/" + kfs[i].name + ".png", cv::Mat(mk > 0));
+      writeImage(masks + "/" + kfs[i].name + ".png", cv::Mat(mk > 0));
       ++n;
       bar.update(i + 1, kfs.size());
     }
@@ -73,8 +73,8 @@ void run(StageContext& ctx) {
     cv::Mat p8;
     prob.convertTo(p8, CV_8U, 255.0);
     crack_px += cv::countNonZero(mask);
-    cv::imwrite(probs + "/" + kfs[i].name + ".png", p8, fastPng());
-    cv::imwrite(masks + "/" + kfs[i].name + ".png", mask, fastPng());
+    writeImage(probs + "/" + kfs[i].name + ".png", p8, fastPng());
+    writeImage(masks + "/" + kfs[i].name + ".png", mask, fastPng());
     bar.update(i + 1, kfs.size());
   }
   ctx.record.summary = {{"model", model_path}, {"threshold", thr}, {"downscale", used_downscale}, {"masks", kfs.size()},
