@@ -10,6 +10,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev libqhull-dev python3
   libjs-three libdxflib-dev  # report viewer (three.js inlined at build time), crack-map DXF
   chromium python3-ezdxf snakemake  # tests: report in headless Chromium, DXF cross-check, campaign workflow
+  python3-torch python3-torchvision  # tests: parity of the torchvision backbone import (seg_import_test)
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -2,11 +2,16 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <filesystem>
 #include <memory>
 
 #include "app/commands.h"
 #include "app/segment_args.h"
+#include "seg/model_io.h"
 #include "seg/train.h"
+#ifdef CRACKSCAN_WITH_SAM
+#include "sam/checkpoint.h"
+#endif
 
 namespace crackscan::app {
 
@@ -24,6 +29,7 @@ void addSegmentTrainCommand(CLI::App& segment) {
   struct TrainArgs {
     seg::TrainOptions t;
     int threads = 2;
+    std::string preset;
   };
   auto args = std::make_shared<TrainArgs>();
   auto& t = args->t;
@@ -37,7 +43,7 @@ void addSegmentTrainCommand(CLI::App& segment) {
   tr->add_option("--shots", t.subset, "K-shot: use K images of --data (0 = all), fixed --shots-seed")
       ->capture_default_str();
   tr->add_option("--shots-seed", t.subset_seed, "seed of the K-shot subset")->capture_default_str();
-  tr->add_option("--backbone", t.model.backbone, "resnet18 | resnet34 | resnet50 | resnet101")
+  tr->add_option("--backbone", t.model.backbone, "resnet18 | resnet34 | resnet50 | resnet101 | mobilenet_v3_large (OS 16)")
       ->capture_default_str();
   tr->add_option("--width", t.model.width, "backbone stem width (64 = standard ResNet)")
       ->capture_default_str();
@@ -77,11 +83,47 @@ void addSegmentTrainCommand(CLI::App& segment) {
   tr->add_option("--threads", args->threads, "torch threads")->capture_default_str();
   tr->add_option("--out", t.out_dir, "output folder")->required();
   tr->add_option("--resume", t.resume, "checkpoint.pt to continue from");
-  tr->add_option("--init", t.init, "model .pt to fine-tune from (its JSON sets the architecture)");
+  tr->add_option("--init", t.init,
+                 "model .pt to fine-tune from (its JSON sets the architecture), or a torchvision "
+                 "checkpoint (resnet50-*.pth, mobilenet_v3_large-*.pth; no .json beside it) for the --backbone");
+  tr->add_option("--preset", args->preset,
+                 "paper: ResNet-101, width 64, OS 16, ASPP 256, decoder 256, low-level 48, SGD, "
+                 "batch 32, lr 0.01 (given options override it)")
+      ->check(CLI::IsMember({"paper"}));
+  tr->add_option("--device", t.device, "cpu | cuda | cuda:N")->capture_default_str();
   tr->add_option("--val-tile", t.val_predict.tile, "validation tile [px]")->capture_default_str();
-  tr->callback([args] {
+  tr->callback([args, tr] {
     seg::TrainOptions t = args->t;
     t.threads = args->threads;
+    if (args->preset == "paper") {
+      // The paper's DeepLabv3+ (method.md section 1); options given on the command line win.
+      auto unset = [tr](const char* name) { return tr->get_option(name)->count() == 0; };
+      const seg::SegModelConfig p = seg::SegModelConfig::paperResNet101();
+      if (unset("--backbone")) t.model.backbone = p.backbone;
+      if (unset("--width")) t.model.width = p.width;
+      if (unset("--output-stride")) t.model.output_stride = p.output_stride;
+      if (unset("--aspp-channels")) t.model.aspp_channels = p.aspp_channels;
+      if (unset("--decoder-channels")) t.model.decoder_channels = p.decoder_channels;
+      if (unset("--low-level-channels")) t.model.low_level_channels = p.low_level_channels;
+      if (unset("--optimizer")) t.optimizer = "sgd";
+      if (unset("--batch")) t.batch = 32;
+      if (unset("--lr")) t.lr = 0.01;
+    }
+    if (!t.init.empty() && !std::filesystem::exists(seg::metaPathFor(t.init))) {
+      // No crackscan JSON beside it: a torchvision state dict (torch.save zip + pickle).
+#ifdef CRACKSCAN_WITH_SAM
+      const sam::StateDict sd = sam::readStateDict(t.init);
+      t.backbone_weights = sd.tensors;
+      t.backbone_init = t.init;
+      t.init.clear();
+      if (tr->get_option("--width")->count() == 0) t.model.width = 64;  // torchvision's ResNets
+      spdlog::info("init: torchvision {} backbone from {} ({} tensors)", t.model.backbone,
+                   t.backbone_init, sd.size());
+#else
+      throw std::runtime_error("--init " + t.init +
+                               ": no .json beside it, and this build has no checkpoint reader (src/sam)");
+#endif
+    }
     t.command_line = commandLine();
     const auto start = std::chrono::steady_clock::now();
     auto cb = [start](const seg::TrainEvent& e) {

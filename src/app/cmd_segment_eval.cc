@@ -24,6 +24,7 @@ struct EvalArgs {
   bool json = false;
   float threshold = -1;
   int threads = 2;
+  std::string device = "cpu";
   ClaheArgs clahe;
   RefinerArgs ref;
 };
@@ -66,6 +67,7 @@ void runEval(const EvalArgs& a) {
   torch::set_num_threads(a.threads);
   const std::string path = a.model.empty() ? defaultSegModelPath() : a.model;
   auto m = seg::loadModel(path);
+  m.net->to(seg::parseDevice(a.device));
   a.clahe.apply(m.norm);
   const float thr = a.threshold >= 0 ? a.threshold : m.threshold;
   nlohmann::json j{{"model", path}, {"threshold", thr}, {"downscale", a.opt.downscale}, {"tta", a.opt.tta},
@@ -108,6 +110,7 @@ void addSegmentEvalCommand(CLI::App& segment) {
   ev->add_option("--tta", a->opt.tta, "test-time augmentation: average 1, 2 (mirror), 4 (flips) or 8 (flips, transposes) views")->check(CLI::IsMember({1, 2, 4, 8}))->capture_default_str();
   ev->add_flag("--shape-filter", a->opt.shape_filter, "remove non-crack shapes from the masks: long straight lines (joints, saw cuts), compact blobs (pores)");
   ev->add_option("--threads", a->threads, "torch threads")->capture_default_str();
+  ev->add_option("--device", a->device, "cpu | cuda | cuda:N")->capture_default_str();
   ev->add_flag("--json", a->json, "JSON output");
   a->ref.add(ev);
   ev->add_option("--log-dir", a->log_dir, "with --refiner: per-image refine logs + overlays here");

@@ -25,6 +25,7 @@ void addSegmentPredictCommand(CLI::App& segment) {
     bool prob16 = false;
     float threshold = -1;
     int threads = 2;
+    std::string device = "cpu";
     ClaheArgs clahe;
   };
   auto a = std::make_shared<PredictArgs>();
@@ -40,11 +41,13 @@ void addSegmentPredictCommand(CLI::App& segment) {
   pr->add_option("--tta", a->opt.tta, "test-time augmentation: average 1, 2 (mirror), 4 (flips) or 8 (flips, transposes) views")->check(CLI::IsMember({1, 2, 4, 8}))->capture_default_str();
   pr->add_flag("--shape-filter", a->opt.shape_filter, "remove non-crack shapes from the mask: long straight lines (joints, saw cuts), compact blobs (pores)");
   pr->add_option("--threads", a->threads, "torch threads")->capture_default_str();
+  pr->add_option("--device", a->device, "cpu | cuda | cuda:N")->capture_default_str();
   pr->add_flag("--prob16", a->prob16, "write 16-bit probability PNGs (default 8-bit)");
   pr->callback([a] {
     torch::set_num_threads(a->threads);
     const std::string path = a->model.empty() ? defaultSegModelPath() : a->model;
     auto m = seg::loadModel(path);
+    m.net->to(seg::parseDevice(a->device));
     a->clahe.apply(m.norm);
     const float thr = a->threshold >= 0 ? a->threshold : m.threshold;
     ensureDirectory(a->out);

@@ -59,6 +59,9 @@ torch::Tensor forwardPadded(DeepLabV3Plus& net, const torch::Tensor& x) {
     else po.mode(torch::kReplicate);
     in = F::pad(x, po);
   }
+  // The net may live on a GPU (--device); tensors around it stay on the CPU.
+  const torch::Device dev = net->parameters().front().device();
+  if (!dev.is_cpu()) return net->forward(in.to(dev)).slice(2, 0, h).slice(3, 0, w).to(torch::kCPU);
   return net->forward(in).slice(2, 0, h).slice(3, 0, w);
 }
 

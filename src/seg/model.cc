@@ -8,9 +8,11 @@ namespace nn = torch::nn;
 
 void SegModelConfig::check() const {
   if (backbone != "resnet18" && backbone != "resnet34" && backbone != "resnet50" &&
-      backbone != "resnet101")
+      backbone != "resnet101" && backbone != "mobilenet_v3_large")
     throw std::invalid_argument("SegModelConfig.backbone: unknown '" + backbone +
-                                "' (resnet18|resnet34|resnet50|resnet101)");
+                                "' (resnet18|resnet34|resnet50|resnet101|mobilenet_v3_large)");
+  if (backbone == "mobilenet_v3_large" && output_stride != 16)
+    throw std::invalid_argument("SegModelConfig.output_stride must be 16 for mobilenet_v3_large");
   if (width < 4) throw std::invalid_argument("SegModelConfig.width must be >= 4");
   if (output_stride != 8 && output_stride != 16)
     throw std::invalid_argument("SegModelConfig.output_stride must be 8 or 16");
@@ -156,14 +158,19 @@ torch::Tensor AsppImpl::forward(const torch::Tensor& x) {
 
 DeepLabV3PlusImpl::DeepLabV3PlusImpl(const SegModelConfig& cfg) : cfg_(cfg) {
   cfg.check();
-  backbone_ = register_module("backbone", ResNetBackbone(cfg));
+  int low_ch = 0, high_ch = 0;
+  if (cfg.backbone == "mobilenet_v3_large") {
+    mobilenet_ = register_module("backbone", MobileNetV3Backbone());
+    low_ch = mobilenet_->lowChannels(), high_ch = mobilenet_->highChannels();
+  } else {
+    backbone_ = register_module("backbone", ResNetBackbone(cfg));
+    low_ch = backbone_->lowChannels(), high_ch = backbone_->highChannels();
+  }
   std::vector<int> rates = cfg.aspp_rates;
   if (cfg.output_stride == 8)
     for (int& r : rates) r *= 2;
-  aspp_ = register_module("aspp", Aspp(backbone_->highChannels(), cfg.aspp_channels, rates,
-                                       cfg.aspp_pooling, cfg.dropout));
-  low_proj_ = register_module("low_proj", convBnRelu(backbone_->lowChannels(),
-                                                     cfg.low_level_channels, 1));
+  aspp_ = register_module("aspp", Aspp(high_ch, cfg.aspp_channels, rates, cfg.aspp_pooling, cfg.dropout));
+  low_proj_ = register_module("low_proj", convBnRelu(low_ch, cfg.low_level_channels, 1));
   decoder_ = register_module(
       "decoder",
       nn::Sequential(conv(cfg.aspp_channels + cfg.low_level_channels, cfg.decoder_channels, 3),
@@ -190,7 +197,8 @@ DeepLabV3PlusImpl::DeepLabV3PlusImpl(const SegModelConfig& cfg) : cfg_(cfg) {
 torch::Tensor DeepLabV3PlusImpl::forward(const torch::Tensor& x) {
   namespace F = torch::nn::functional;
   const auto size = std::vector<int64_t>{x.size(2), x.size(3)};
-  auto f = backbone_->forward(x.contiguous(at::MemoryFormat::ChannelsLast));
+  const auto xc = x.contiguous(at::MemoryFormat::ChannelsLast);
+  auto f = backbone_ ? backbone_->forward(xc) : mobilenet_->forward(xc);
   auto high = aspp_->forward(f.high);
   auto low = low_proj_->forward(f.low);
   high = F::interpolate(high, F::InterpolateFuncOptions()
@@ -201,6 +209,21 @@ torch::Tensor DeepLabV3PlusImpl::forward(const torch::Tensor& x) {
   return F::interpolate(
              y, F::InterpolateFuncOptions().size(size).mode(torch::kBilinear).align_corners(false))
       .contiguous();
+}
+
+torch::Device parseDevice(const std::string& name) {
+  if (name == "cpu") return torch::Device(torch::kCPU);
+  if (name != "cuda" && name.rfind("cuda:", 0) != 0)
+    throw std::invalid_argument("device: unknown '" + name + "' (cpu | cuda | cuda:N)");
+  if (!torch::cuda::is_available())
+    throw std::runtime_error("device '" + name +
+                             "': this build of LibTorch has no CUDA, or no CUDA GPU is visible; "
+                             "see docs/pretrained.md to build against a CUDA LibTorch");
+  try {
+    return torch::Device(name);
+  } catch (const std::exception& e) {
+    throw std::invalid_argument("device: bad '" + name + "' (cpu | cuda | cuda:N)");
+  }
 }
 
 int64_t parameterCount(torch::nn::Module& m) {

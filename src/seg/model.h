@@ -10,9 +10,9 @@ namespace crackscan::seg {
 
 /// Architecture options; stored beside the weights (model JSON) so a file rebuilds its network.
 struct SegModelConfig {
-  std::string backbone = "resnet18";  ///< resnet18 | resnet34 | resnet50 | resnet101
-  int width = 32;                     ///< stem channels; 64 is the paper's ResNet, 32 the light CPU one
-  int output_stride = 16;             ///< 16 or 8 (layer4 / layer3+4 dilated instead of strided)
+  std::string backbone = "resnet18";  ///< resnet18 | resnet34 | resnet50 | resnet101 | mobilenet_v3_large
+  int width = 32;                     ///< ResNet stem channels; 64 is the paper's ResNet, 32 the light CPU one (MobileNet: unused)
+  int output_stride = 16;             ///< 16 or 8 (layer4 / layer3+4 dilated instead of strided); MobileNet: 16
   int aspp_channels = 128;            ///< ASPP branch width (256 in the paper)
   std::vector<int> aspp_rates = {6, 12, 18};  ///< atrous rates at OS 16; doubled at OS 8
   bool aspp_pooling = true;           ///< image-level pooling branch
@@ -46,6 +46,22 @@ class ResNetBackboneImpl : public torch::nn::Module {
 };
 TORCH_MODULE(ResNetBackbone);
 
+/// MobileNetV3-Large (Howard et al. 2019) laid out as torchvision's `features` (same module names,
+/// so its checkpoints load key for key), with the last stage dilated (rate 2, as torchvision's
+/// `dilated=True`): output stride 16. Low-level features after features.3 (stride 4, 24 channels),
+/// high-level after features.16 (960 channels).
+class MobileNetV3BackboneImpl : public torch::nn::Module {
+ public:
+  MobileNetV3BackboneImpl();
+  BackboneFeatures forward(const torch::Tensor& x);
+  int lowChannels() const { return 24; }
+  int highChannels() const { return 960; }
+
+ private:
+  torch::nn::Sequential features_{nullptr};
+};
+TORCH_MODULE(MobileNetV3Backbone);
+
 class AsppImpl : public torch::nn::Module {
  public:
   AsppImpl(int in_channels, int out_channels, const std::vector<int>& rates, bool pooling,
@@ -64,15 +80,24 @@ class DeepLabV3PlusImpl : public torch::nn::Module {
   /// x: [N, 3, H, W] normalised; returns logits [N, 1, H, W]. Any H, W >= 32.
   torch::Tensor forward(const torch::Tensor& x);
   const SegModelConfig& config() const { return cfg_; }
+  /// The backbone for a torchvision weight import: one of the two is set (the other is null).
+  ResNetBackbone& backbone() { return backbone_; }
+  MobileNetV3Backbone& mobilenet() { return mobilenet_; }
 
  private:
   SegModelConfig cfg_;
   ResNetBackbone backbone_{nullptr};
+  MobileNetV3Backbone mobilenet_{nullptr};
   Aspp aspp_{nullptr};
   torch::nn::Sequential low_proj_{nullptr}, decoder_{nullptr};
   torch::nn::Conv2d classifier_{nullptr};
 };
 TORCH_MODULE(DeepLabV3Plus);
+
+/// "cpu", "cuda" or "cuda:N" (the --device of segment train / predict / eval). Throws
+/// std::invalid_argument for another name, std::runtime_error naming docs/pretrained.md when CUDA
+/// is asked for and this LibTorch has none or sees no GPU (Debian's LibTorch is CPU-only).
+torch::Device parseDevice(const std::string& name);
 
 /// Number of parameters (for logs and size checks).
 int64_t parameterCount(torch::nn::Module& m);

@@ -70,7 +70,11 @@ void saveModel(DeepLabV3Plus& net, const Normalization& norm, float threshold,
   j["threshold"] = threshold;
   j["weights"] = std::filesystem::path(weights_path).filename().string();
   torch::serialize::OutputArchive a;
+  // Model files hold CPU tensors so that they load anywhere (a CUDA-trained net is copied back).
+  const torch::Device dev = net->parameters().front().device();
+  if (!dev.is_cpu()) net->to(torch::kCPU);
   net->save(a);
+  if (!dev.is_cpu()) net->to(dev);
   const std::string tmp = weights_path + ".tmp.w";
   a.save_to(tmp);
   std::filesystem::rename(tmp, weights_path);

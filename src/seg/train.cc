@@ -12,6 +12,7 @@
 
 #include "core/atomic_file.h"
 #include "core/seed_split.h"
+#include "seg/backbone_import.h"
 #include "seg/model_io.h"
 
 namespace crackscan::seg {
@@ -42,6 +43,8 @@ void TrainOptions::check() const {
   if (val_seed < -1) throw std::invalid_argument("TrainOptions.val_seed must be >= 0, or -1 for seed + 7");
   if (out_dir.empty()) throw std::invalid_argument("TrainOptions.out_dir is empty");
   if (threads < 1) throw std::invalid_argument("TrainOptions.threads must be >= 1");
+  if (!init.empty() && !backbone_weights.empty())
+    throw std::invalid_argument("TrainOptions: init (a crackscan model) and backbone_weights (torchvision) exclude each other");
   if (clahe_clip < 0 && clahe_clip != -1)
     throw std::invalid_argument("TrainOptions.clahe_clip must be >= 0, or -1 to keep the model's");
   model.check();
@@ -131,7 +134,8 @@ nlohmann::json optionsJson(const TrainOptions& o, const SegModelConfig& cfg) {
           {"samples_per_epoch", o.samples_per_epoch},     {"optimizer", o.optimizer},
           {"lr", o.lr},           {"weight_decay", o.weight_decay},
           {"dice_weight", o.dice_weight},                 {"seed", o.seed},
-          {"init", o.init},       {"model", configToJson(cfg)},
+          {"init", o.init},       {"backbone_init", o.backbone_init},
+          {"device", o.device},   {"model", configToJson(cfg)},
           {"scale_min", o.aug.scale_min},                 {"scale_max", o.aug.scale_max},
           {"area_zoom_out", o.aug.area_zoom_out},         {"mask_coverage", o.aug.mask_coverage},
           {"line_distractor_prob", o.aug.line_distractor_prob},
@@ -143,6 +147,7 @@ nlohmann::json optionsJson(const TrainOptions& o, const SegModelConfig& cfg) {
 
 TrainResult train(const TrainOptions& opt, const TrainCallback& cb) {
   opt.check();
+  const torch::Device device = parseDevice(opt.device);  // before loading data: fail fast
   torch::set_num_threads(opt.threads);
   torch::manual_seed(opt.seed);
   ensureDirectory(opt.out_dir);
@@ -171,7 +176,15 @@ TrainResult train(const TrainOptions& opt, const TrainCallback& cb) {
     norm = init.norm;
   } else {
     net = DeepLabV3Plus(opt.model);
+    if (!opt.backbone_weights.empty()) {
+      importTorchvisionBackbone(*net, opt.backbone_weights,
+                              opt.backbone_init.empty() ? "backbone weights" : opt.backbone_init);
+      // ImageNet weights expect ImageNet statistics; the CLAHE settings stay as given.
+      const Normalization in = imageNetNormalization();
+      for (int c = 0; c < 3; ++c) norm.mean[c] = in.mean[c], norm.std[c] = in.std[c];
+    }
   }
+  net->to(device);
   if (opt.clahe_clip >= 0) norm.clahe_clip = opt.clahe_clip;
   if (opt.clahe_tile_px > 0) norm.clahe_tile_px = opt.clahe_tile_px;
   norm.check();
@@ -250,7 +263,7 @@ TrainResult train(const TrainOptions& opt, const TrainCallback& cb) {
       if (g < opt.warmup_iters) lr *= static_cast<double>(g + 1) / opt.warmup_iters;
       for (auto& group : optim->param_groups()) group.options().set_lr(lr);
       optim->zero_grad();
-      auto loss = bceDiceLoss(net->forward(batch.x), batch.y, opt.dice_weight);
+      auto loss = bceDiceLoss(net->forward(batch.x.to(device)), batch.y.to(device), opt.dice_weight);
       loss.backward();
       optim->step();
       loss_sum += loss.item<double>();

@@ -2,6 +2,7 @@
 // Training and fine-tuning: BCE + Dice loss, poly LR, per-epoch validation (crack IoU) and
 // resumable checkpoints (model + optimizer + epoch + RNG).
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -46,6 +47,11 @@ struct TrainOptions {
   std::string out_dir;               ///< checkpoint.pt, model.pt/.json, best.pt/.json, history.json
   std::string resume;                ///< checkpoint to continue from
   std::string init;                  ///< model file to start from (fine-tuning); its JSON sets the architecture
+  /// torchvision ResNet state dict for the backbone of a fresh `model` (seg/backbone_import.h; read
+  /// from `backbone_init` by the caller with sam::readStateDict). Sets the ImageNet normalisation.
+  std::map<std::string, torch::Tensor> backbone_weights;
+  std::string backbone_init;         ///< the file `backbone_weights` came from (recorded in the JSON)
+  std::string device = "cpu";        ///< cpu | cuda | cuda:N (seg::parseDevice)
   PredictOptions val_predict;        ///< validation inference
   std::string command_line;          ///< recorded in the model JSON
   void check() const;
