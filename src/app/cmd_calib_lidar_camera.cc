@@ -148,7 +148,8 @@ void runLidarCamera(LidarCameraArgs a) {
                   ? std::string("# observability: every axis observed (the refined starts agree)\n")
                   : fmt::format("# observability: NOT observed: {}{}\n", r.observability.unobservedAxes(),
                                 a.o.hold_unobserved ? " (kept at the guess)" : " (moved anyway: --no-hold)");
-    for (const auto& w : r.warnings) text += "# warning: " + w + "\n";
+    for (const auto& w : r.warnings)
+      if (w.rfind("not observed", 0) != 0) text += "# warning: " + w + "\n";  // that one is the line above
     writeFileAtomically(a.out, text);
   }
   spdlog::info("wrote {} and the report in {}", a.out, report);
