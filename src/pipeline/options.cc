@@ -79,6 +79,7 @@ void SegmentationOptions::check() const {
   require(tile_batch >= 1, "tile_batch", "must be >= 1");
   require(threshold < 1, "threshold", "must be < 1 (< 0: the model's)");
   require(threads >= 1, "threads", "must be >= 1");
+  require(device == "cpu" || device.rfind("cuda", 0) == 0, "device", "must be cpu, cuda or cuda:N, got '" + device + "'");
 }
 
 void RefinementOptions::check() const {

@@ -44,6 +44,7 @@ struct SegmentationOptions {
   /// (seg/shape_filter.h, docs/segmentation.md).
   bool shape_filter = false;
   int threads = 2;         ///< LibTorch threads
+  std::string device = "cpu";  ///< cpu | cuda | cuda:N (a CUDA build of LibTorch: docs/pretrained.md)
   void check() const;
 };
 
@@ -59,6 +60,7 @@ void visitFields(SegmentationOptions& o, V& v) {
   v("threshold", o.threshold, "probability threshold (< 0: the model's)");
   v("shape_filter", o.shape_filter, "remove long straight lines (joints, saw cuts) and compact blobs (pores) from the masks");
   v("threads", o.threads, "LibTorch threads");
+  v("device", o.device, "cpu | cuda | cuda:N (needs a CUDA build of LibTorch, docs/pretrained.md)");
 }
 
 /// Prompt-based refinement of the base masks (src/refine, docs/refinement.md).

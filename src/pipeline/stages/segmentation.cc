@@ -51,6 +51,7 @@ void run(StageContext& ctx) {
   const std::string model_path = so.model.empty() ? defaultModelPath() : so.model;
   if (!fs::exists(model_path)) throw std::runtime_error("segmentation.model " + model_path + ": file not found");
   auto m = seg::loadModel(model_path);
+  m.net->to(seg::parseDevice(so.device));  // throws naming the device when this LibTorch has no CUDA
   const float thr = so.threshold >= 0 ? static_cast<float>(so.threshold) : m.threshold;
   seg::PredictOptions po;
   po.tile = so.tile;
