@@ -191,7 +191,7 @@ nlohmann::json trialJson(const LidarCameraResult& t, const Pose& truth, const Ni
     const bool rot = a < 3;
     const double err = rot ? dw(a) : dtm(a - 3), err_opt = rot ? dwo(a) : dto(a - 3);
     const double unit = rot ? 1.0 : 1000.0;
-    axes.push_back({{"axis", ax.name}, {"observed", ax.observed},
+    axes.push_back({{"axis", ax.name}, {"observed", ax.observed}, {"passed", ax.passed},
                     {"resolution", std::isfinite(ax.resolution) ? nlohmann::json(unit * ax.resolution) : nlohmann::json("inf")},
                     {"start_spread", unit * ax.start_spread}, {"subset_spread", unit * ax.subset_spread}, {"error", err}, {"optimum_error", err_opt},
                     {"unit", rot ? "deg" : "mm"}});

@@ -88,7 +88,7 @@ void runLidarCamera(LidarCameraArgs a) {
     for (const auto& ax : r.observability.axes) {
       const bool rot = ax.name[0] == 'r';
       spdlog::info("axis {}: {}; starts agree within {:.3g} {}, split halves within {:.3g}, cost resolution {}", ax.name,
-                   ax.observed ? "observed" : "NOT observed", rot ? ax.start_spread : 1000 * ax.start_spread,
+                   ax.observed ? "observed" : ax.passed ? "NOT observed (its own checks pass; other axes fail)" : "NOT observed", rot ? ax.start_spread : 1000 * ax.start_spread,
                    rot ? "deg" : "mm", rot ? ax.subset_spread : 1000 * ax.subset_spread,
                    std::isfinite(ax.resolution) ? fmt::format("{:.3g} {}", rot ? ax.resolution : 1000 * ax.resolution, rot ? "deg" : "mm")
                                                 : std::string("none (the cost does not rise inside the box)"));
@@ -110,7 +110,7 @@ void runLidarCamera(LidarCameraArgs a) {
   if (r.observability_assessed) {
     nlohmann::json axes = nlohmann::json::array();
     for (const auto& ax : r.observability.axes)
-      axes.push_back({{"axis", ax.name}, {"observed", ax.observed},
+      axes.push_back({{"axis", ax.name}, {"observed", ax.observed}, {"passed", ax.passed},
                       {"resolution", std::isfinite(ax.resolution) ? nlohmann::json(ax.resolution) : nlohmann::json(nullptr)},
                       {"start_spread", ax.start_spread}, {"subset_spread", ax.subset_spread},
                       {"unit", ax.name[0] == 'r' ? "deg" : "m"}});

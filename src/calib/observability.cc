@@ -199,10 +199,11 @@ Observability assessObservability(const std::function<double(const Pose&)>& cost
     ax.start_spread = hi(a) - lo(a);
     ax.subset_spread = shi(a) - slo(a);
     const double tol = a < 3 ? o.tolerance_rotation_deg : o.tolerance_translation_m;
-    ax.observed = ax.start_spread <= o.start_agreement_factor * tol && ax.subset_spread <= tol &&
-                  out.agreeing_starts >= o.min_agreeing_starts &&
-                  (!o.require_curvature || std::isfinite(ax.resolution));
+    ax.passed = ax.start_spread <= o.start_agreement_factor * tol && ax.subset_spread <= tol &&
+                out.agreeing_starts >= o.min_agreeing_starts && (!o.require_curvature || std::isfinite(ax.resolution));
   }
+  const bool all = std::all_of(out.axes.begin(), out.axes.end(), [](const AxisObservability& a) { return a.passed; });
+  for (auto& ax : out.axes) ax.observed = ax.passed && (o.per_axis || all);
   return out;
 }
 

@@ -44,6 +44,10 @@ struct ObservabilityOptions {
   /// 0.03 deg / 0.9 mm, 0.4 mm from the truth). The split halves use the whole tolerance (each
   /// has half the data).
   double start_agreement_factor = 0.5;
+  /// false: an axis counts as observed only when every axis passes (the pose is observed as a
+  /// whole or not at all). Holding correlated axes at the guess moves the optimum of the others:
+  /// on a simulated slab tz alone passed while the other five were held, and was 10 mm off.
+  bool per_axis = false;
   bool require_curvature = false;        ///< also require a finite resolution (the cost rises inside the box)
   /// Multi-start results whose cost is within this many residual sigmas (at least
   /// min_agreement_band) of the best take part in the agreement.
@@ -59,7 +63,8 @@ struct AxisObservability {
   double resolution = 0;    ///< [deg] or [m]; +inf where the cost does not rise inside the box
   double start_spread = 0;  ///< [deg] or [m] max - min over the agreeing multi-start results
   double subset_spread = 0; ///< [deg] or [m] max - min over the optimum and the data-subset results
-  bool observed = false;
+  bool passed = false;       ///< this axis's own tests passed
+  bool observed = false;     ///< passed, and (unless per_axis) every other axis passed too
 };
 
 struct Observability {

@@ -23,6 +23,13 @@ const std::vector<std::pair<Pose, double>> kAgreeing{{kOptimum, 0.8}, {kOptimum,
 ObservabilityOptions curvatureToo() {
   ObservabilityOptions o;
   o.require_curvature = true;
+  o.per_axis = true;
+  return o;
+}
+/// Verdicts per axis (the default is one verdict for the whole pose).
+ObservabilityOptions perAxis() {
+  ObservabilityOptions o;
+  o.per_axis = true;
   return o;
 }
 
@@ -87,7 +94,7 @@ TEST(Observability, StartsThatDisagreeWithinTheBandMarkTheAxis) {
   const Pose other = poseFromAxisCoordinates(kOptimum, x);
   x(4) = 0, x(0) = 2.0;  // and one 2 deg away at a clearly higher cost: a failed search, not a disagreement
   const Pose failed = poseFromAxisCoordinates(kOptimum, x);
-  const Observability o = assessObservability(cost, kOptimum, {{kOptimum, 0.8}, {other, 0.8}, {failed, 0.9}});
+  const Observability o = assessObservability(cost, kOptimum, {{kOptimum, 0.8}, {other, 0.8}, {failed, 0.9}}, perAxis());
   EXPECT_EQ(o.agreeing_starts, 2);
   EXPECT_NEAR(o.axes[4].start_spread, 0.006, 1e-9);
   EXPECT_EQ(o.unobservedAxes(), "ty");
@@ -113,12 +120,18 @@ TEST(Observability, StartsMustAgreeWithinHalfTheToleranceAndHalvesWithinIt) {
   Eigen::Matrix<double, 6, 1> x = Eigen::Matrix<double, 6, 1>::Zero();
   x(5) = 0.002;  // 2 mm along tz: inside the 3 mm tolerance, outside half of it
   const Pose tz2 = poseFromAxisCoordinates(kOptimum, x);
-  EXPECT_EQ(assessObservability(cost, kOptimum, {{kOptimum, 0.8}, {tz2, 0.8}}).unobservedAxes(), "tz");
+  EXPECT_EQ(assessObservability(cost, kOptimum, {{kOptimum, 0.8}, {tz2, 0.8}}, perAxis()).unobservedAxes(), "tz");
   EXPECT_TRUE(assessObservability(cost, kOptimum, kAgreeing, {}, {tz2, kOptimum}).allObserved());
   x(5) = 0.004;
-  const Observability o = assessObservability(cost, kOptimum, kAgreeing, {}, {poseFromAxisCoordinates(kOptimum, x)});
+  const Observability o = assessObservability(cost, kOptimum, kAgreeing, perAxis(), {poseFromAxisCoordinates(kOptimum, x)});
   EXPECT_NEAR(o.axes[5].subset_spread, 0.004, 1e-9);
   EXPECT_EQ(o.unobservedAxes(), "tz");
+  // One verdict for the whole pose (the default): one failing axis makes all six not observed,
+  // while `passed` keeps what each axis's own tests said.
+  const Observability whole = assessObservability(cost, kOptimum, kAgreeing, {}, {poseFromAxisCoordinates(kOptimum, x)});
+  EXPECT_EQ(whole.unobservedAxes(), "rx ry rz tx ty tz");
+  EXPECT_TRUE(whole.axes[0].passed);
+  EXPECT_FALSE(whole.axes[5].passed);
 }
 
 TEST(Observability, BadOptionsNameTheField) {
