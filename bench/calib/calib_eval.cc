@@ -288,15 +288,17 @@ int simEval(const std::string& dir, int trials, const std::string& preset, const
                 sum.image_height, sum.scans, seconds(t0));
   }
   const Calibration truth = loadCalibration(dir + "/calibration.yaml");
+  // The diagnostics at the truth share one set of map frames, chosen at the truth.
+  std::vector<CalibFrame> truth_frames;
+  if (fl.probe > 0 || fl.assess_truth)
+    truth_frames = buildMapFrames(io::readRecording(dir + "/recording.bag"), io::readTum(dir + "/gt_body.tum"), truth,
+                                  evalMapOptions(fl));
   if (fl.probe > 0) {
     // Finest-level NID with up to --probe points per frame along each axis around the truth
     // (+-0.2 deg, +-8 mm): where the cost's own minimum lies, free of the search.
-    const io::Recording rec = io::readRecording(dir + "/recording.bag");
-    const MapFrameOptions mo = evalMapOptions(fl);
     LidarCameraOptions po = evalOptions(fl);
     po.max_points_per_frame = fl.probe;
-    const NidCalibrator probe(buildMapFrames(rec, io::readTum(dir + "/gt_body.tum"), truth, mo), truth.camera,
-                              truth.T_lidar_camera, po);
+    const NidCalibrator probe(truth_frames, truth.camera, truth.T_lidar_camera, po);
     const NidEvaluation et0 = probe.evaluate(truth.T_lidar_camera);
     std::printf("NID at the truth %.5f (visible points per frame:", et0.nid);
     for (auto n : et0.points_per_frame) std::printf(" %zu", n);
@@ -311,11 +313,8 @@ int simEval(const std::string& dir, int trials, const std::string& preset, const
   }
   if (fl.assess_truth) {
     // The observability assessment at the truth itself (no starts): what the cost can resolve.
-    const io::Recording rec = io::readRecording(dir + "/recording.bag");
-    const MapFrameOptions mo = evalMapOptions(fl);
     const LidarCameraOptions o = evalOptions(fl);
-    const NidCalibrator c(buildMapFrames(rec, io::readTum(dir + "/gt_body.tum"), truth, mo), truth.camera,
-                          truth.T_lidar_camera, o);
+    const NidCalibrator c(truth_frames, truth.camera, truth.T_lidar_camera, o);
     const auto t1 = std::chrono::steady_clock::now();
     const Observability ob = assessObservability([&](const Pose& T) { return c.evaluate(T).nid; }, truth.T_lidar_camera,
                                                  {}, o.observability);
