@@ -1,5 +1,6 @@
 // `crackscan bench scenes`: the pipeline over a family of simulated scenes (src/bench_scenes,
-// docs/benchmark.md). Parsing and printing only.
+// docs/benchmark.md); `crackscan bench pipeline`: one recording, binaries against each other
+// (docs/performance.md). Parsing and printing only.
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
@@ -7,9 +8,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <sstream>
 
 #include "app/commands.h"
+#include "bench_scenes/pipeline_bench.h"
 #include "bench_scenes/runner.h"
+#include "campaign/process.h"
+#include "core/atomic_file.h"
 #include "bench_scenes/scenes.h"
 
 namespace crackscan::app {
@@ -55,11 +60,75 @@ struct BenchArgs {
   bool full = false, resimulate = false;
 };
 
+struct PipelineBenchArgs {
+  std::vector<std::string> binaries, labels;
+  std::string recording, calib, config, out, extra;
+  int runs = 3;
+  bool keep = false;
+};
+
+std::string selfExe() {
+  std::error_code ec;
+  const std::string p = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+  return ec ? "/proc/self/exe" : p;
+}
+
+void addPipelineBench(CLI::App* bench_cmd) {
+  auto* cmd = bench_cmd->add_subcommand(
+      "pipeline", "The same `crackscan run` with each --binary (default: this one) alternately (ABBA), --runs "
+                  "times; per-stage medians, wall, CPU, peak memory and ratios to the first binary");
+  auto a = std::make_shared<PipelineBenchArgs>();
+  cmd->add_option("--binary", a->binaries, "crackscan executables, the first is the baseline (repeat the option)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--label", a->labels, "a name per --binary (default A, B, ...)");
+  cmd->add_option("--recording", a->recording, "ROS1 bag or extractor folder")->required()->check(CLI::ExistingPath);
+  cmd->add_option("--calib", a->calib, "calibration YAML")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--config", a->config, "pipeline options YAML")->check(CLI::ExistingFile);
+  cmd->add_option("--run-args", a->extra, "more arguments for every `crackscan run` (one string, split at spaces)");
+  cmd->add_option("--out", a->out, "folder for the runs, log.txt and pipeline_bench.json")->required();
+  cmd->add_option("--runs", a->runs, "rounds (each runs every binary once)")->check(CLI::PositiveNumber)->capture_default_str();
+  cmd->add_flag("--keep-runs", a->keep, "keep the run folders (GBs on walkway-slab)");
+  cmd->callback([a] {
+    bench::PipelineBenchOptions o;
+    o.binaries = a->binaries.empty() ? std::vector<std::string>{selfExe()} : a->binaries;
+    for (auto& b : o.binaries) b = std::filesystem::absolute(b).string();
+    o.labels = a->labels;
+    o.run_args = {"--recording", a->recording, "--calib", a->calib};
+    if (!a->config.empty()) o.run_args.insert(o.run_args.end(), {"--config", a->config});
+    std::istringstream extra(a->extra);
+    for (std::string w; extra >> w;) o.run_args.push_back(w);
+    o.out_dir = a->out;
+    o.runs = a->runs;
+    o.keep_runs = a->keep;
+    const bench::PipelineChildRunner runner = [](const std::string& exe, const std::vector<std::string>& args,
+                                                 const std::string& log) {
+      campaign::ChildSpec spec;
+      spec.exe = exe;
+      spec.args = args;
+      spec.log = log;
+      const campaign::ChildOutcome c = campaign::runChild(spec);
+      bench::PipelineRunMeasure m;
+      m.ok = c.ok;
+      m.what = c.ok ? "" : c.what;
+      m.wall_s = c.wall_s;
+      m.cpu_s = c.cpu_s;
+      m.max_rss_mb = c.max_rss_mb;
+      return m;
+    };
+    const bench::PipelineBenchResult r =
+        bench::runPipelineBench(o, runner, [](const std::string& line) { spdlog::info("bench pipeline: {}", line); });
+    const std::string json_path = (std::filesystem::path(a->out) / "pipeline_bench.json").string();
+    writeFileAtomically(json_path, bench::pipelineBenchJson(r, o).dump(1) + "\n");
+    std::printf("\n%s\n%s\n", bench::pipelineBenchTable(r).c_str(), json_path.c_str());
+  });
+}
+
 }  // namespace
 
 void addBenchCommand(CLI::App& app) {
   auto* bench_cmd = app.add_subcommand("bench", "Benchmarks of the whole pipeline");
   bench_cmd->require_subcommand(1);
+  addPipelineBench(bench_cmd);
   auto* cmd = bench_cmd->add_subcommand(
       "scenes", "Simulate a family of scenes, run the pipeline on each with its ground truth (child processes), "
                 "aggregate the figures into DIR/bench.json, bench.csv, bench.html");

@@ -25,7 +25,7 @@ namespace fs = std::filesystem;
 struct RunArgs {
   std::string recording, calib, out, gt, sam_checkpoint, from, to, config, trajectory, gt_masks, frame;
   double downscale = 0;
-  bool print_config = false, markdown = false, json = false, resume = false;
+  bool print_config = false, markdown = false, json = false, resume = false, profile = false;
 };
 
 struct DemoArgs {
@@ -80,6 +80,7 @@ void runCommand(const RunArgs& a) {
   pipeline::RunInputs in = runInputs(a.recording, a.calib, a.out, a.gt, a.config, a.frame);
   in.trajectory = a.trajectory;
   in.resume = a.resume;
+  in.profile = a.profile;
   if (!a.from.empty()) in.from = pipeline::stageFromString(a.from);
   if (!a.to.empty()) in.to = pipeline::stageFromString(a.to);
   if (a.recording.empty() && !a.resume && pipeline::needsRecording(in))
@@ -87,7 +88,9 @@ void runCommand(const RunArgs& a) {
   // A file-size limit (ulimit -f) must fail the write with EFBIG and a message naming the file,
   // not kill the run with SIGXFSZ.
   std::signal(SIGXFSZ, SIG_IGN);
-  printRun(pipeline::runPipeline(in, o), a.out, a.gt, a.json);
+  const pipeline::RunResult r = pipeline::runPipeline(in, o);
+  printRun(r, a.out, a.gt, a.json);
+  if (a.profile && !a.json) std::cout << pipeline::profileText(r);
 }
 
 void demoCommand(const DemoArgs& a) {
@@ -135,6 +138,8 @@ void addRunCommand(CLI::App& app) {
   cmd->add_option("--sam-checkpoint", a->sam_checkpoint, "SAM checkpoint: refinement.method sam")->check(CLI::ExistingFile);
   cmd->add_option("--from", a->from, "resume from this stage (" + stageList() + ")");
   cmd->add_option("--to", a->to, "stop after this stage");
+  cmd->add_flag("--profile", a->profile,
+                "print and write OUT/profile.json: per stage wall, CPU and peak memory, and the slowest sub-steps");
   cmd->add_flag("--resume", a->resume,
                 "continue an interrupted run in --out after its last complete stage (OUT/manifest.json); the "
                 "inputs and options default to the interrupted run's");

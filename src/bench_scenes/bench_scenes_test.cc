@@ -2,10 +2,12 @@
 // child command lines. Running real scenes is `crackscan bench scenes` itself (docs/benchmark.md).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 
+#include "bench_scenes/pipeline_bench.h"
 #include "bench_scenes/results.h"
 #include "bench_scenes/runner.h"
 #include "bench_scenes/scenes.h"
@@ -277,6 +279,59 @@ TEST(Runner, CrashingChildIsAFailedSceneNotACrash) {
     EXPECT_TRUE(fs::exists(dir / "scenes" / s.scene.id / "log.txt"));
   }
   EXPECT_TRUE(fs::exists(dir / "bench.json"));
+  fs::remove_all(dir);
+}
+
+
+TEST(PipelineBench, AlternatesBinariesTakesMediansAndKeepsFailures) {
+  const fs::path dir = fs::temp_directory_path() / "crackscan_pipeline_bench_test";
+  fs::remove_all(dir);
+  std::vector<std::string> order;
+  int calls = 0;
+  // A stand-in for `crackscan run`: writes timings.json into --out; "new" is twice as fast; the
+  // third call fails.
+  const PipelineChildRunner fake = [&](const std::string& exe, const std::vector<std::string>& args,
+                                       const std::string&) {
+    order.push_back(exe);
+    PipelineRunMeasure m;
+    if (++calls == 3) {
+      m.what = "exit status 1";
+      return m;
+    }
+    const auto out = std::find(args.begin(), args.end(), "--out");
+    EXPECT_NE(out, args.end());
+    EXPECT_EQ(args.front(), "run");
+    fs::create_directories(*(out + 1));
+    const double k = exe == "new" ? 0.5 : 1.0;
+    std::ofstream(fs::path(*(out + 1)) / "timings.json")
+        << "{\"stages\": [{\"stage\": \"odometry\", \"seconds\": " << 10 * k + calls * 0.01
+        << "}, {\"stage\": \"cleaning\", \"seconds\": " << 4 * k << "}]}";
+    m.ok = true;
+    m.wall_s = 14 * k;
+    m.cpu_s = 20 * k;
+    m.max_rss_mb = 1000;
+    return m;
+  };
+  PipelineBenchOptions o;
+  o.binaries = {"old", "new"};
+  o.labels = {"old", "new"};
+  o.run_args = {"--recording", "r.bag", "--calib", "c.yaml"};
+  o.out_dir = dir.string();
+  o.runs = 3;
+  const PipelineBenchResult r = runPipelineBench(o, fake);
+  EXPECT_EQ(order, (std::vector<std::string>{"old", "new", "new", "old", "old", "new"}));  // ABBA
+  ASSERT_EQ(r.runs.size(), 2u);
+  EXPECT_FALSE(r.runs[1][1].ok);  // the third call: "new" in round 2
+  EXPECT_EQ(r.stages, (std::vector<std::string>{"odometry", "cleaning"}));
+  EXPECT_FALSE(fs::exists(dir / "old-1")) << "run folders are removed unless kept";
+  const std::string t = pipelineBenchTable(r);
+  EXPECT_NE(t.find("new (2/3)"), std::string::npos) << t;
+  EXPECT_NE(t.find("0.50"), std::string::npos) << t;  // new / old
+  EXPECT_NEAR(median({3, 1, 2}), 2, 1e-12);
+  EXPECT_NEAR(median({4, 1, 2, 3}), 2.5, 1e-12);
+  EXPECT_TRUE(std::isnan(median({})));
+  o.runs = 0;
+  EXPECT_THROW(runPipelineBench(o, fake), std::invalid_argument);
   fs::remove_all(dir);
 }
 

@@ -17,6 +17,7 @@
 
 #include "cloud/crop.h"
 #include "cloud/voxel.h"
+#include "core/profile.h"
 #include "core/voxel_key.h"
 
 namespace crackscan::cloud {
@@ -78,11 +79,16 @@ CleanResult cleanCloud(const io::PointCloud& input, const CleanOptions& o, const
   r.input_points = input.size();
 
   // 1. The view crop first (cheap per point), so the voxel thinning runs on what is kept.
-  io::PointCloud cur = o.crop == "view"
-                           ? cropToView(input, track->T_world_imu, track->calibration, o.view_max_depth_m)
-                           : input;
+  io::PointCloud cur;
+  {
+    ScopedStep step("cleaning/view crop");
+    cur = o.crop == "view" ? cropToView(input, track->T_world_imu, track->calibration, o.view_max_depth_m) : input;
+  }
   r.after_view_crop = cur.size();
-  if (o.pre_voxel_m > 0) cur = voxelThin(cur, o.pre_voxel_m);
+  if (o.pre_voxel_m > 0) {
+    ScopedStep step("cleaning/pre-voxel");
+    cur = voxelThin(cur, o.pre_voxel_m);
+  }
   r.after_pre_voxel = cur.size();
   r.crop_voxel_s = since(t0);
   t0 = Clock::now();
@@ -119,6 +125,7 @@ CleanResult cleanCloud(const io::PointCloud& input, const CleanOptions& o, const
 
   // 2. Statistical Outlier Removal.
   if (o.sor_k > 0 && cur.size() > static_cast<std::size_t>(o.sor_k)) {
+    ScopedStep step("cleaning/SOR");
     pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
     sor.setInputCloud(toPcl(cur));
     sor.setMeanK(o.sor_k);
@@ -132,6 +139,7 @@ CleanResult cleanCloud(const io::PointCloud& input, const CleanOptions& o, const
   // 3. MLS: fit a local polynomial and project every point onto it; normals come with it.
   std::vector<double> nx, ny, nz;
   if (o.mls && cur.size() > 10) {
+    ScopedStep step("cleaning/MLS");
     pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointNormal> mls;
     auto src = toPcl(cur);
     mls.setInputCloud(src);

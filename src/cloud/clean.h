@@ -25,6 +25,8 @@ struct CleanOptions {
   std::vector<double> crop_box;     ///< [m] xmin ymin zmin xmax ymax zmax (world; crop: box)
   /// [m] voxel-centroid thinning before SOR/MLS (0 = off). The dense LiDAR map holds millions of
   /// points per m^2 whose 5 mm range noise MLS smooths anyway; thinning bounds SOR/MLS time.
+  /// The pipeline thins in its odometry stage as the scans come (memory grows with the voxels,
+  /// not the points), so its view crop runs after the thinning.
   double pre_voxel_m = 0.003;
   int sor_k = 60;                ///< SOR neighbours (paper K = 60; 0 = off)
   double sor_std_ratio = 1.0;    ///< SOR N: outlier if mean kNN distance > mu + N sigma (paper N = 1)
@@ -45,7 +47,9 @@ void visitFields(CleanOptions& o, V& v) {
   v("view_max_depth_m", o.view_max_depth_m, "[m] crop: view");
   v("crop_path_radius_m", o.crop_path_radius_m, "[m] crop: path");
   v("crop_box", o.crop_box, "[m] xmin ymin zmin xmax ymax zmax (crop: box)");
-  v("pre_voxel_m", o.pre_voxel_m, "[m] voxel-centroid thinning before SOR/MLS (0 = off)");
+  v("pre_voxel_m", o.pre_voxel_m,
+    "[m] voxel-centroid thinning before SOR/MLS (0 = off); crackscan run applies it in the odometry stage, as the "
+    "map is built");
   v("sor_k", o.sor_k, "SOR neighbours (paper K = 60; 0 = off)");
   v("sor_std_ratio", o.sor_std_ratio, "SOR N (paper N = 1)");
   v("mls", o.mls, "Moving Least Squares smoothing + projection");

@@ -1,61 +1,102 @@
 #include "cloud/voxel.h"
 
-#include <Eigen/Core>
-
-#include <cstdint>
+#include <cmath>
 #include <limits>
 #include <stdexcept>
-#include <string>
-#include <unordered_map>
-#include <vector>
 
 #include "core/voxel_key.h"
 
 namespace crackscan::cloud {
 
+VoxelAccumulator::VoxelAccumulator(double leaf_m, std::vector<std::string> fields, std::vector<io::ScalarType> types)
+    : inv_(1.0 / leaf_m), names_(std::move(fields)), types_(std::move(types)) {
+  if (!(leaf_m > 0)) throw std::invalid_argument("voxel leaf must be > 0 [m], got " + std::to_string(leaf_m));
+  if (names_.size() != types_.size()) throw std::invalid_argument("VoxelAccumulator: one type per field");
+  for (std::size_t f = 0; f < names_.size(); ++f)
+    if (names_[f] == "time") time_field_ = static_cast<int>(f);
+}
+
+std::uint32_t& VoxelAccumulator::slot(std::uint64_t key) {
+  const std::size_t mask = slots_.size() - 1;
+  std::size_t i = static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> shift_);
+  while (slots_[i] != 0 && keys_[i] != key) i = (i + 1) & mask;
+  keys_[i] = key;
+  return slots_[i];
+}
+
+void VoxelAccumulator::grow() {
+  std::vector<std::uint64_t> keys = std::move(keys_);
+  std::vector<std::uint32_t> slots = std::move(slots_);
+  const std::size_t cap = slots.empty() ? 1024 : 2 * slots.size();
+  keys_.assign(cap, 0);
+  slots_.assign(cap, 0);
+  shift_ = 64;
+  for (std::size_t c = cap; c > 1; c >>= 1) --shift_;
+  for (std::size_t i = 0; i < slots.size(); ++i)
+    if (slots[i]) slot(keys[i]) = slots[i];
+}
+
+void VoxelAccumulator::add(const Eigen::Vector3f& p, const double* values) {
+  if (!p.allFinite()) return;
+  const std::uint64_t key = packVoxelKey(static_cast<std::int64_t>(std::floor(p.x() * inv_)),
+                                         static_cast<std::int64_t>(std::floor(p.y() * inv_)),
+                                         static_cast<std::int64_t>(std::floor(p.z() * inv_)));
+  const std::size_t nf = names_.size();
+  if (2 * (n_.size() + 1) > slots_.size()) grow();  // load factor <= 1/2
+  std::uint32_t& s = slot(key);
+  const bool inserted = s == 0;
+  if (inserted) s = static_cast<std::uint32_t>(n_.size() + 1);
+  const std::size_t v = s - 1;
+  if (inserted) {
+    sum_.emplace_back(Eigen::Vector3d::Zero());
+    n_.push_back(0);
+    values_.resize(values_.size() + nf, 0.0);
+  }
+  sum_[v] += p.cast<double>();
+  double* acc = values_.data() + v * nf;
+  for (std::size_t f = 0; f < nf; ++f) {
+    if (static_cast<int>(f) == time_field_) {
+      if (n_[v] == 0) acc[f] = values[f];
+    } else {
+      acc[f] += values[f];
+    }
+  }
+  ++n_[v];
+  ++added_;
+}
+
+io::PointCloud VoxelAccumulator::cloud() const {
+  io::PointCloud out;
+  const std::size_t nv = n_.size(), nf = names_.size();
+  out.xyz.resize(nv);
+  for (std::size_t k = 0; k < nv; ++k) out.xyz[k] = (sum_[k] / n_[k]).cast<float>();
+  for (std::size_t f = 0; f < nf; ++f) {
+    std::vector<double> col(nv);
+    for (std::size_t k = 0; k < nv; ++k)
+      col[k] = static_cast<int>(f) == time_field_ ? values_[k * nf + f] : values_[k * nf + f] / n_[k];
+    out.setField(names_[f], std::move(col), types_[f]);
+  }
+  return out;
+}
+
 io::PointCloud voxelThin(const io::PointCloud& cloud, double leaf_m) {
   if (!(leaf_m > 0)) throw std::invalid_argument("voxelThin: leaf must be > 0 [m], got " + std::to_string(leaf_m));
-  struct Acc {
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    std::uint32_t n = 0;
-  };
-  constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
-  std::unordered_map<std::uint64_t, std::uint32_t> index;
-  index.reserve(cloud.size() / 4 + 16);
-  std::vector<Acc> acc;
-  std::vector<std::uint32_t> of(cloud.size(), kNone);
-  const double inv = 1.0 / leaf_m;
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    const auto& p = cloud.xyz[i];
-    if (!p.allFinite()) continue;
-    const std::uint64_t key = packVoxelKey(static_cast<std::int64_t>(std::floor(p.x() * inv)),
-                                           static_cast<std::int64_t>(std::floor(p.y() * inv)),
-                                           static_cast<std::int64_t>(std::floor(p.z() * inv)));
-    auto [it, inserted] = index.emplace(key, static_cast<std::uint32_t>(acc.size()));
-    if (inserted) acc.emplace_back();
-    Acc& a = acc[it->second];
-    a.sum += p.cast<double>();
-    ++a.n;
-    of[i] = it->second;
-  }
-  io::PointCloud out;
-  out.types = cloud.types;
-  out.xyz.resize(acc.size());
-  for (std::size_t k = 0; k < acc.size(); ++k) out.xyz[k] = (acc[k].sum / acc[k].n).cast<float>();
+  std::vector<std::string> names;
+  std::vector<io::ScalarType> types;
+  std::vector<const std::vector<double>*> columns;
   for (const auto& [name, values] : cloud.fields) {
-    std::vector<double> sum(acc.size(), 0.0);
-    if (name == "time") {
-      std::vector<char> seen(acc.size(), 0);
-      for (std::size_t i = 0; i < cloud.size(); ++i)
-        if (of[i] != kNone && !seen[of[i]]) sum[of[i]] = values[i], seen[of[i]] = 1;
-      out.setField(name, std::move(sum), cloud.typeOf(name));
-      continue;
-    }
-    for (std::size_t i = 0; i < cloud.size(); ++i)
-      if (of[i] != kNone) sum[of[i]] += values[i];
-    for (std::size_t k = 0; k < acc.size(); ++k) sum[k] /= acc[k].n;
-    out.setField(name, std::move(sum), cloud.typeOf(name));
+    names.push_back(name);
+    types.push_back(cloud.typeOf(name));
+    columns.push_back(&values);
   }
+  VoxelAccumulator acc(leaf_m, names, types);
+  std::vector<double> row(columns.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    for (std::size_t f = 0; f < columns.size(); ++f) row[f] = (*columns[f])[i];
+    acc.add(cloud.xyz[i], row.data());
+  }
+  io::PointCloud out = acc.cloud();
+  out.types = cloud.types;
   return out;
 }
 

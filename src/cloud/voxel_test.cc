@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <vector>
 
 namespace crackscan::cloud {
 namespace {
@@ -33,6 +34,36 @@ TEST(Voxel, NegativeCoordinatesGetTheirOwnVoxels) {
   ASSERT_EQ(t.size(), 2u);  // floor: [-1 mm, 0) and [0, 1 mm)
   EXPECT_NEAR(t.xyz[0].x(), -0.0005, 1e-7);
   EXPECT_NEAR(t.xyz[1].x(), 0.0004, 1e-7);
+}
+
+TEST(Voxel, AccumulatorFedInPiecesEqualsVoxelThinOfTheWhole) {
+  io::PointCloud c;
+  std::vector<double> in, t;
+  for (int i = 0; i < 5000; ++i) {
+    const float a = 0.37f * i;
+    c.xyz.push_back({0.05f * std::cos(a), 0.05f * std::sin(a), 0.0001f * (i % 7)});
+    in.push_back(i % 13);
+    t.push_back(100.0 + 0.01 * i);
+  }
+  c.xyz[17] = {NAN, 0, 0};  // dropped, like voxelThin
+  c.setField("intensity", in, io::ScalarType::kFloat32);
+  c.setField("time", t, io::ScalarType::kFloat64);
+  const io::PointCloud whole = voxelThin(c, 0.004);
+  VoxelAccumulator acc(0.004, {"intensity", "time"}, {io::ScalarType::kFloat32, io::ScalarType::kFloat64});
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const double v[2] = {in[i], t[i]};
+    acc.add(c.xyz[i], v);
+  }
+  EXPECT_EQ(acc.pointsAdded(), c.size() - 1);
+  const io::PointCloud pieces = acc.cloud();
+  ASSERT_EQ(pieces.size(), whole.size());
+  EXPECT_LT(pieces.size(), c.size() / 2);
+  EXPECT_EQ(pieces.xyz, whole.xyz);
+  EXPECT_EQ(pieces.field("intensity"), whole.field("intensity"));
+  EXPECT_EQ(pieces.field("time"), whole.field("time"));
+  EXPECT_EQ(pieces.typeOf("time"), io::ScalarType::kFloat64);
+  EXPECT_THROW(VoxelAccumulator(0, {}, {}), std::invalid_argument);
+  EXPECT_THROW(VoxelAccumulator(0.01, {"a"}, {}), std::invalid_argument);
 }
 
 }  // namespace

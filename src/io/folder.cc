@@ -16,6 +16,7 @@
 #include <stdexcept>
 
 #include "core/atomic_file.h"
+#include "core/profile.h"
 #include "io/detail.h"
 #include "io/lidar_layout.h"
 #include "io/pcd.h"
@@ -266,6 +267,7 @@ ReadReport streamFolder(const std::string& dir, const RecordingHandlers& handler
     scans.push(stamp, [&, file, stamp] {
       PointCloud cloud;
       try {
+        ScopedStep step("read/lidar pcd");
         cloud = readPcd(file);
       } catch (const std::exception& ex) {
         ++report.skipped_scans;

@@ -1,4 +1,5 @@
 // PCD v0.7 (PCL's format spec: pointclouds.org/documentation/tutorials/pcd_file_format.html).
+#include "core/profile.h"
 #include "io/pcd.h"
 
 #include <charconv>
@@ -98,6 +99,7 @@ struct Column {  // where a parsed value goes
 }  // namespace
 
 PointCloud readPcd(const std::string& path) {
+  ScopedStep step("io/read pcd");
   const std::string data = detail::readFile(path);
   std::vector<PcdField> fields;
   std::vector<int> sizes, counts;
@@ -357,6 +359,7 @@ PointCloud readPcd(const std::string& path) {
 }
 
 void writePcd(const std::string& path, const PointCloud& cloud, PcdFormat format) {
+  ScopedStep step("io/write pcd");
   detail::requireFieldSizes(path, cloud);
   // Columns: x y z, packed rgb when red/green/blue exist (what PCL, Open3D and CloudCompare
   // read as colour), then every other field with its own type.

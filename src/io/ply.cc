@@ -1,5 +1,6 @@
 // PLY (Greg Turk's format, as read by CloudCompare, Open3D, PCL, MeshLab): the vertex element's
 // scalar properties become fields; other elements are skipped where their size allows.
+#include "core/profile.h"
 #include "io/ply.h"
 
 #include <algorithm>
@@ -66,6 +67,7 @@ enum class Enc { kAscii, kLittle, kBig };
 }  // namespace
 
 PointCloud readPly(const std::string& path) {
+  ScopedStep step("io/read ply");
   const std::string data = detail::readFile(path);
   std::size_t pos = 0;
   int line_no = 0;
@@ -251,6 +253,7 @@ PointCloud readPly(const std::string& path) {
 
 void writePly(const std::string& path, const PointCloud& cloud, PlyFormat format,
               const std::vector<std::string>& comments) {
+  ScopedStep step("io/write ply");
   detail::requireFieldSizes(path, cloud);
   std::string header = "ply\nformat ";
   header += format == PlyFormat::kAscii ? "ascii" : "binary_little_endian";

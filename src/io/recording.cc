@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
+#include "core/profile.h"
 #include "io/detail.h"
 #include "io/lidar_layout.h"
 #include "io/recording_impl.h"
@@ -189,6 +190,7 @@ void reportScan(Reporter* reporter, const std::string& source, const LidarScan& 
 }
 
 cv::Mat decodeCompressed(const std::uint8_t* data, std::size_t size, std::string* why) {
+  ScopedStep step("read/decode image");
   const bool jpeg = size >= 2 && data[0] == 0xFF && data[1] == 0xD8;
   if (jpeg) {
     std::size_t n = size;

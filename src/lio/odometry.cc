@@ -752,32 +752,45 @@ void addRunWarnings(RunReport& r) {
     r.warnings.push_back(std::to_string(r.scans_no_update) + " scan(s) with too few matches (IMU only)");
 }
 
+OdometryRun::OdometryRun(const LioOptions& options, const Pose& T_imu_lidar, DenseSink sink)
+    : lio_(options, T_imu_lidar), sink_(std::move(sink)) {}
+
+void OdometryRun::addScan(const LidarScan& scan) {
+  const std::size_t i = index_++;
+  ScanOutput out = lio_.processScan(scan, i);
+  res_.scans.push_back(out.stats);
+  if (!out.has_pose) return;
+  for (const auto& p : out.imu_poses)
+    if (imu_poses_.empty() || p.t > imu_poses_.back().t) imu_poses_.push_back(p);
+  if (lidar_poses_.empty() || out.T_world_imu.t > lidar_poses_.back().t) lidar_poses_.push_back(out.T_world_imu);
+  if (sink_) {
+    sink_(out.dense, static_cast<std::uint32_t>(i));
+  } else {
+    res_.dense.append(out.dense);
+    res_.dense_scan.insert(res_.dense_scan.end(), out.dense.p_world.size(), static_cast<std::uint32_t>(i));
+  }
+}
+
+OdometryResult OdometryRun::finish() {
+  res_.imu_trajectory = Trajectory(std::move(imu_poses_));
+  res_.lidar_trajectory = Trajectory(std::move(lidar_poses_));
+  res_.report = lio_.report();
+  if (!res_.lidar_trajectory.empty())
+    res_.report.data_duration_s = toSeconds(res_.lidar_trajectory.endTime() - res_.lidar_trajectory.startTime());
+  addRunWarnings(res_.report);
+  return std::move(res_);
+}
+
 OdometryResult runOdometry(const std::vector<LidarScan>& scans, const std::vector<ImuSample>& imu,
                            const Pose& T_imu_lidar, const LioOptions& options,
                            const ProgressCallback& progress) {
-  LidarInertialOdometry lio(options, T_imu_lidar);
-  for (const auto& s : imu) lio.addImu(s);
-  OdometryResult res;
-  std::vector<StampedPose> imu_poses, lidar_poses;
+  OdometryRun run(options, T_imu_lidar);
+  for (const auto& s : imu) run.addImu(s);
   for (std::size_t i = 0; i < scans.size(); ++i) {
-    ScanOutput out = lio.processScan(scans[i], i);
-    res.scans.push_back(out.stats);
-    if (out.has_pose) {
-      for (const auto& p : out.imu_poses)
-        if (imu_poses.empty() || p.t > imu_poses.back().t) imu_poses.push_back(p);
-      if (lidar_poses.empty() || out.T_world_imu.t > lidar_poses.back().t) lidar_poses.push_back(out.T_world_imu);
-      res.dense.append(out.dense);
-      res.dense_scan.insert(res.dense_scan.end(), out.dense.p_world.size(), static_cast<std::uint32_t>(i));
-    }
+    run.addScan(scans[i]);
     if (progress) progress(i + 1, scans.size());
   }
-  res.imu_trajectory = Trajectory(std::move(imu_poses));
-  res.lidar_trajectory = Trajectory(std::move(lidar_poses));
-  res.report = lio.report();
-  if (!res.lidar_trajectory.empty())
-    res.report.data_duration_s = toSeconds(res.lidar_trajectory.endTime() - res.lidar_trajectory.startTime());
-  addRunWarnings(res.report);
-  return res;
+  return run.finish();
 }
 
 }  // namespace crackscan::lio

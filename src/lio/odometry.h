@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -225,6 +226,29 @@ struct OdometryResult {
   DensePoints dense;            ///< every undistorted point (options.keep_dense_points)
   std::vector<std::uint32_t> dense_scan;  ///< scan index of each dense point
   RunReport report;
+};
+
+/// Receives each scan's undistorted world points with the scan's index, as the filter produces
+/// them, instead of OdometryResult::dense (a long recording's map need not be held).
+using DenseSink = std::function<void(const DensePoints& points, std::uint32_t scan)>;
+
+/// runOdometry fed one item at a time, for recordings streamed from disk: every IMU sample
+/// first, then the scans in order; finish() returns what runOdometry returns. With a sink the
+/// dense points go to it and OdometryResult::dense stays empty.
+class OdometryRun {
+ public:
+  OdometryRun(const LioOptions& options, const Pose& T_imu_lidar, DenseSink sink = {});
+  void addImu(const ImuSample& sample) { lio_.addImu(sample); }
+  void addScan(const LidarScan& scan);
+  std::size_t scans() const { return index_; }
+  OdometryResult finish();
+
+ private:
+  LidarInertialOdometry lio_;
+  DenseSink sink_;
+  OdometryResult res_;
+  std::vector<StampedPose> imu_poses_, lidar_poses_;
+  std::size_t index_ = 0;
 };
 
 /// Offline run over a whole recording (IMU first, then the scans in order).

@@ -1,10 +1,52 @@
 #include "lio/recording_odometry.h"
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
+#include "core/profile.h"
 #include "lio/trajectory_map.h"
 
 namespace crackscan::lio {
+namespace {
+
+/// Adds the counts and warnings of one reading pass (each pass reads other kinds).
+void mergeReport(io::ReadReport& into, const io::ReadReport& pass) {
+  into.scans += pass.scans;
+  into.imu_samples += pass.imu_samples;
+  into.images += pass.images;
+  into.skipped_scans += pass.skipped_scans;
+  into.skipped_imu += pass.skipped_imu;
+  into.skipped_images += pass.skipped_images;
+  into.dropped_nan_points += pass.dropped_nan_points;
+  for (const auto& w : pass.warnings)
+    if (std::find(into.warnings.begin(), into.warnings.end(), w) == into.warnings.end()) into.warnings.push_back(w);
+}
+
+/// Progress in scans for a stream whose length is known only in time: the span [t0, t1] of the
+/// IMU (or the handed-in trajectory) divided by the scan period seen so far.
+class ScanProgress {
+ public:
+  ScanProgress(const ProgressCallback& cb, TimeNs t0, TimeNs t1) : cb_(cb), t0_(t0), t1_(t1) {}
+  void scan(TimeNs stamp, std::size_t done) {
+    if (!cb_) return;
+    if (done == 1) first_ = stamp;
+    // The scan period seen so far (10 Hz until two scans have come).
+    const double period = done > 1 && stamp > first_ ? toSeconds(stamp - first_) / static_cast<double>(done - 1) : 0.1;
+    const std::size_t total =
+        std::max(done, t1_ > t0_ ? static_cast<std::size_t>(std::lround(toSeconds(t1_ - t0_) / period)) : done);
+    cb_(done, total);
+  }
+  void finish(std::size_t done) const {
+    if (cb_) cb_(done, done);
+  }
+
+ private:
+  const ProgressCallback& cb_;
+  TimeNs t0_, t1_, first_ = 0;
+};
+
+}  // namespace
 
 RecordingOdometry runRecordingOdometry(const std::string& recording, const Pose& T_imu_lidar,
                                        const RecordingOdometryOptions& o, const ProgressCallback& progress) {
@@ -12,15 +54,51 @@ RecordingOdometry runRecordingOdometry(const std::string& recording, const Pose&
   io::ReadOptions ro;
   ro.read_images = false;
   ro.imu_acc_in_g = o.imu_acc_in_g;
-  const io::Recording rec = io::readRecording(recording, ro);
   RecordingOdometry r;
-  r.read = rec.report;
   r.handed_in = !o.trajectory.empty();
-  if (rec.scans.empty()) throw std::runtime_error(recording + ": no LiDAR scans (topic " + ro.topics.lidar + ")");
-  if (!r.handed_in && rec.imu.empty())
+
+  // Pass 1: the IMU, all of it (about 1 MB a minute), so that the initialisation looks for the
+  // longest still interval over the same samples as a batch run.
+  std::vector<ImuSample> imu;
+  if (!r.handed_in) {
+    ScopedStep step("odometry/read IMU");
+    io::RecordingHandlers h;
+    h.on_imu = [&](const ImuSample& s) { imu.push_back(s); };
+    mergeReport(r.read, io::streamRecording(recording, h, ro));
+  }
+  // Pass 2: the scans one at a time through the filter (or the handed-in trajectory); only the
+  // filter's state and, without a dense sink, the dense points are held.
+  std::size_t scans = 0;
+  io::RecordingHandlers h;
+  if (!r.handed_in && imu.empty()) {
+    h.on_scan = [&](const LidarScan&) { ++scans; };  // only to name the right missing input
+    mergeReport(r.read, io::streamRecording(recording, h, ro));
+    if (scans == 0) throw std::runtime_error(recording + ": no LiDAR scans (topic " + ro.topics.lidar + ")");
     throw std::runtime_error(recording + ": no IMU samples (topic " + ro.topics.imu + "); the odometry needs them");
-  r.odometry = r.handed_in ? mapWithTrajectory(rec.scans, o.trajectory, T_imu_lidar, o.lio, progress)
-                           : runOdometry(rec.scans, rec.imu, T_imu_lidar, o.lio, progress);
+  }
+  const TimeNs t0 = r.handed_in ? o.trajectory.startTime() : imu.front().t;
+  const TimeNs t1 = r.handed_in ? o.trajectory.endTime() : imu.back().t;
+  ScanProgress bar(progress, t0, t1);
+  ScopedStep step("odometry/read scans + filter");
+  auto streamScans = [&](auto& run) {
+    h.on_scan = [&](const LidarScan& s) {
+      run.addScan(s);
+      bar.scan(s.stamp, ++scans);
+    };
+    mergeReport(r.read, io::streamRecording(recording, h, ro));
+    if (scans == 0) throw std::runtime_error(recording + ": no LiDAR scans (topic " + ro.topics.lidar + ")");
+    r.odometry = run.finish();
+  };
+  if (r.handed_in) {
+    TrajectoryMapRun run(o.trajectory, T_imu_lidar, o.lio, o.dense_sink);
+    streamScans(run);
+  } else {
+    OdometryRun run(o.lio, T_imu_lidar, o.dense_sink);
+    for (const auto& s : imu) run.addImu(s);
+    imu = {};
+    streamScans(run);
+  }
+  bar.finish(scans);
   return r;
 }
 

@@ -1,13 +1,14 @@
 #pragma once
 // The odometry step over a recording file, as `crackscan odometry` and the pipeline's odometry
-// stage run it: read the LiDAR scans and IMU samples (no images), then the filter over the whole
-// recording (runOdometry) or, with a handed-in trajectory, the map built with it
-// (mapWithTrajectory).
+// stage run it: the filter (OdometryRun) or, with a handed-in trajectory, the map built with it
+// (TrajectoryMapRun). No images are read.
 //
-// Batch, not streamed: the filter's IMU initialisation looks for the longest still interval in
-// the IMU it has been given (up to init_max_duration_s), so a streamed run, which initialises as
-// soon as init_duration_s of IMU has arrived, starts from a shorter still interval and gives a
-// (slightly) different trajectory. One implementation keeps the command and the pipeline equal.
+// Two passes over the file: first the IMU, all of it, because the filter's initialisation looks
+// for the longest still interval in the IMU it has been given (up to init_max_duration_s; a run
+// that started as soon as init_duration_s had arrived would start from a shorter one); then the
+// LiDAR scans streamed one at a time (io::streamRecording, reordered within 2 s), so that a
+// recording larger than memory can be processed. With a dense sink the map points are not held
+// either. One implementation keeps the command and the pipeline equal.
 #include <string>
 
 #include "core/pose.h"
@@ -24,6 +25,9 @@ struct RecordingOdometryOptions {
   /// it (mapWithTrajectory). Empty: run the odometry.
   Trajectory trajectory;
   bool imu_acc_in_g = false;  ///< the recording's accelerations are in g (Calibration::imu_acc_in_g)
+  /// Where each scan's dense points go (e.g. a voxel accumulator or lio::DenseMapWriter); empty:
+  /// into RecordingOdometry::odometry.dense.
+  DenseSink dense_sink;
 };
 
 struct RecordingOdometry {

@@ -61,36 +61,53 @@ ScanOutput undistortWithTrajectory(const LidarScan& scan, std::size_t index, con
   return out;
 }
 
+TrajectoryMapRun::TrajectoryMapRun(const Trajectory& T_world_imu, const Pose& T_imu_lidar, const LioOptions& options,
+                                   DenseSink sink, TimeNs pose_reuse_ns)
+    : traj_(T_world_imu), T_imu_lidar_(T_imu_lidar), o_(options), sink_(std::move(sink)), reuse_ns_(pose_reuse_ns) {
+  o_.check();
+}
+
+void TrajectoryMapRun::addScan(const LidarScan& scan) {
+  const std::size_t i = index_++;
+  ScanOutput out = undistortWithTrajectory(scan, i, traj_, T_imu_lidar_, o_, &outside_points_, reuse_ns_);
+  ++res_.report.scans_in;
+  if (out.stats.status == ScanStatus::kSkippedOutsideTrajectory) ++res_.report.skipped_outside_trajectory;
+  if (out.stats.status == ScanStatus::kSkippedEmpty) ++res_.report.skipped_empty;
+  res_.report.total_time_s += out.stats.time_ms * 1e-3;
+  res_.scans.push_back(out.stats);
+  if (out.has_pose && (lidar_.empty() || out.T_world_imu.t > lidar_.back().t)) lidar_.push_back(out.T_world_imu);
+  if (sink_) {
+    if (!out.dense.p_world.empty()) sink_(out.dense, static_cast<std::uint32_t>(i));
+  } else {
+    res_.dense.append(out.dense);
+    res_.dense_scan.insert(res_.dense_scan.end(), out.dense.p_world.size(), static_cast<std::uint32_t>(i));
+  }
+}
+
+OdometryResult TrajectoryMapRun::finish() {
+  res_.lidar_trajectory = Trajectory(std::move(lidar_));
+  res_.imu_trajectory = traj_;
+  res_.report.points_outside_trajectory = outside_points_;
+  if (!res_.lidar_trajectory.empty())
+    res_.report.data_duration_s = toSeconds(res_.lidar_trajectory.endTime() - res_.lidar_trajectory.startTime());
+  if (res_.report.skipped_outside_trajectory)
+    res_.report.warnings.push_back(std::to_string(res_.report.skipped_outside_trajectory) +
+                                   " scan(s) end outside the given trajectory: skipped");
+  if (outside_points_)
+    res_.report.warnings.push_back(std::to_string(outside_points_) +
+                                   " point(s) outside the given trajectory's time range dropped");
+  return std::move(res_);
+}
+
 OdometryResult mapWithTrajectory(const std::vector<LidarScan>& scans, const Trajectory& traj,
                                  const Pose& T_imu_lidar, const LioOptions& options, const ProgressCallback& progress,
                                  TimeNs pose_reuse_ns) {
-  options.check();
-  OdometryResult res;
-  std::vector<StampedPose> lidar;
-  std::size_t outside_points = 0;
+  TrajectoryMapRun run(traj, T_imu_lidar, options, {}, pose_reuse_ns);
   for (std::size_t i = 0; i < scans.size(); ++i) {
-    ScanOutput out = undistortWithTrajectory(scans[i], i, traj, T_imu_lidar, options, &outside_points, pose_reuse_ns);
-    ++res.report.scans_in;
-    if (out.stats.status == ScanStatus::kSkippedOutsideTrajectory) ++res.report.skipped_outside_trajectory;
-    if (out.stats.status == ScanStatus::kSkippedEmpty) ++res.report.skipped_empty;
-    res.report.total_time_s += out.stats.time_ms * 1e-3;
-    res.scans.push_back(out.stats);
-    if (out.has_pose && (lidar.empty() || out.T_world_imu.t > lidar.back().t)) lidar.push_back(out.T_world_imu);
-    res.dense.append(out.dense);
-    res.dense_scan.insert(res.dense_scan.end(), out.dense.p_world.size(), static_cast<std::uint32_t>(i));
+    run.addScan(scans[i]);
     if (progress) progress(i + 1, scans.size());
   }
-  res.lidar_trajectory = Trajectory(std::move(lidar));
-  res.imu_trajectory = traj;
-  res.report.points_outside_trajectory = outside_points;
-  if (!res.lidar_trajectory.empty())
-    res.report.data_duration_s = toSeconds(res.lidar_trajectory.endTime() - res.lidar_trajectory.startTime());
-  if (res.report.skipped_outside_trajectory)
-    res.report.warnings.push_back(std::to_string(res.report.skipped_outside_trajectory) +
-                                  " scan(s) end outside the given trajectory: skipped");
-  if (outside_points)
-    res.report.warnings.push_back(std::to_string(outside_points) + " point(s) outside the given trajectory's time range dropped");
-  return res;
+  return run.finish();
 }
 
 }  // namespace crackscan::lio

@@ -27,6 +27,28 @@ ScanOutput undistortWithTrajectory(const LidarScan& scan, std::size_t index, con
                                    const Pose& T_imu_lidar, const LioOptions& options,
                                    std::size_t* outside = nullptr, TimeNs pose_reuse_ns = kMapPoseReuseNs);
 
+/// mapWithTrajectory fed one scan at a time (a streamed recording); finish() returns what
+/// mapWithTrajectory returns. With a sink the dense points go to it (OdometryResult::dense empty).
+class TrajectoryMapRun {
+ public:
+  TrajectoryMapRun(const Trajectory& T_world_imu, const Pose& T_imu_lidar, const LioOptions& options,
+                   DenseSink sink = {}, TimeNs pose_reuse_ns = kMapPoseReuseNs);
+  void addScan(const LidarScan& scan);
+  std::size_t scans() const { return index_; }
+  std::size_t pointsOutside() const { return outside_points_; }
+  OdometryResult finish();
+
+ private:
+  Trajectory traj_;
+  Pose T_imu_lidar_;
+  LioOptions o_;
+  DenseSink sink_;
+  TimeNs reuse_ns_;
+  OdometryResult res_;
+  std::vector<StampedPose> lidar_;
+  std::size_t index_ = 0, outside_points_ = 0;
+};
+
 /// The whole recording: the lidar trajectory is the given one sampled at every scan end, the IMU
 /// trajectory is the given one; the report counts scans and points outside it (with warnings).
 OdometryResult mapWithTrajectory(const std::vector<LidarScan>& scans, const Trajectory& T_world_imu,

@@ -1,5 +1,7 @@
 // `crackscan odometry` (lio::runRecordingOdometry with its defaults) and the pipeline's odometry
-// stage (runPipeline --to odometry with PipelineOptions{}) give the same trajectory and map.
+// stage (runPipeline --to odometry with PipelineOptions{}) give the same trajectory, and the
+// stage's map.pcd, built scan by scan, is the command's dense map thinned as the cleaning would
+// thin it (cloud::voxelThin at cleaning.pre_voxel_m).
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -9,7 +11,9 @@
 #include <random>
 #include <sstream>
 
+#include "cloud/voxel.h"
 #include "core/calibration.h"
+#include "io/pcd.h"
 #include "io/ply.h"
 #include "io/recording.h"
 #include "io/tum.h"
@@ -83,8 +87,18 @@ TEST(OdometryStage, CommandAndPipelineGiveTheSameTrajectory) {
   in.to = stageFromString("odometry");
   runPipeline(in, PipelineOptions{});
   const fs::path stage = fs::path(in.out_dir) / stageDir(stageFromString("odometry"));
-  for (const char* f : {"trajectory_imu.tum", "trajectory_lidar.tum", "map_dense.pcd"})
+  for (const char* f : {"trajectory_imu.tum", "trajectory_lidar.tum"})
     EXPECT_TRUE(slurp(cmd_dir / f) == slurp(stage / f)) << f << " differs";
+  // Through a file as map.pcd is (float32 intensity, uint32 scan).
+  io::writePcd((cmd_dir / "thinned.pcd").string(),
+               cloud::voxelThin(io::readCloud((cmd_dir / "map_dense.pcd").string()), PipelineOptions{}.cleaning.pre_voxel_m),
+               io::PcdFormat::kBinary);
+  const io::PointCloud thinned = io::readCloud((cmd_dir / "thinned.pcd").string());
+  const io::PointCloud map = io::readCloud((stage / "map.pcd").string());
+  ASSERT_GT(map.size(), 1000u);
+  ASSERT_EQ(map.size(), thinned.size());
+  for (std::size_t i = 0; i < map.size(); ++i) ASSERT_EQ(map.xyz[i], thinned.xyz[i]) << i;
+  for (const char* f : {"intensity", "scan", "time"}) EXPECT_EQ(map.field(f), thinned.field(f)) << f;
   fs::remove_all(r.dir);
 }
 
@@ -109,9 +123,12 @@ TEST(OdometryStage, HandedInTrajectoryIsMappedByTheLioFunction) {
   in.to = stageFromString("odometry");
   runPipeline(in, PipelineOptions{});
   const fs::path stage = fs::path(in.out_dir) / stageDir(stageFromString("odometry"));
-  const io::PointCloud map = io::readCloud((stage / "map_dense.pcd").string());
-  ASSERT_EQ(map.size(), mapped.odometry.dense.size());
-  for (std::size_t i = 0; i < map.size(); ++i) ASSERT_EQ(map.xyz[i], mapped.odometry.dense.p_world[i]) << i;
+  const io::PointCloud map = io::readCloud((stage / "map.pcd").string());
+  const io::PointCloud thinned =
+      cloud::voxelThin(lio::denseCloud(mapped.odometry), PipelineOptions{}.cleaning.pre_voxel_m);
+  ASSERT_GT(map.size(), 1000u);
+  ASSERT_EQ(map.size(), thinned.size());
+  for (std::size_t i = 0; i < map.size(); ++i) ASSERT_EQ(map.xyz[i], thinned.xyz[i]) << i;
   EXPECT_FALSE(map.has("scan"));
   EXPECT_TRUE(map.has("intensity"));
   EXPECT_TRUE(map.has("time"));

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include "core/atomic_file.h"
 #include "core/calibration.h"
@@ -82,8 +83,13 @@ class Runner {
     manifest_.save(out_);
     writeFileAtomically(path(out_, "config.yaml"), toYaml(o_));
     calib_ = loadCalibration(in_.calibration);
+    StepProfile& steps = StepProfile::global();
+    steps.clear();
+    steps.enable(in_.profile);
     for (Stage s = from; s <= to; s = Stage(s.index() + 1)) {
       const StageDef& def = s.def();
+      resetPeakRss();  // each stage's own peak (else the process peak so far)
+      const double cpu0 = processCpuSeconds();
       const auto t0 = Clock::now();
       spdlog::info("[{}/{}] {}", s.index() + 1, table.size(), def.name);
       // A rerun must not mix with old outputs.
@@ -105,11 +111,16 @@ class Runner {
         if (fs::exists(dir / f, ec)) r.outputs.push_back(def.folder + "/" + f);
       r.outputs.insert(r.outputs.end(), def.products.begin(), def.products.end());
       r.seconds = since(t0);
-      spdlog::info("[{}/{}] {} {} in {:.1f} s", s.index() + 1, table.size(), def.name, r.status, r.seconds);
+      r.cpu_seconds = processCpuSeconds() - cpu0;
+      r.peak_rss_mb = peakRssBytes() / 1e6;
+      spdlog::info("[{}/{}] {} {} in {:.1f} s (CPU {:.1f} s, peak {:.0f} MB)", s.index() + 1, table.size(), def.name,
+                   r.status, r.seconds, r.cpu_seconds, r.peak_rss_mb);
       manifest_.set(r);
       manifest_.save(out_);
       writeTimings();
     }
+    steps.enable(false);
+    if (in_.profile) writeProfile(steps.entries());
     return finish();
   }
 
@@ -129,6 +140,7 @@ class Runner {
     res_.cloud_las = existing("cloud.las");
     res_.cracks_geojson = existing("cracks.geojson");
     res_.report_html = existing("report.html");
+    if (in_.profile) res_.profile_json = existing("profile.json");
     return res_;
   }
 
@@ -187,6 +199,8 @@ class Runner {
       t.stage = toString(r.stage);
       t.status = r.stage < from ? "resumed (earlier run)" : r.status;
       t.seconds = r.seconds;
+      t.cpu_seconds = r.cpu_seconds;
+      t.peak_rss_mb = r.peak_rss_mb;
       if (r.summary.contains("detail")) t.detail = r.summary["detail"].get<std::string>();
       v.push_back(t);
     }
@@ -197,7 +211,12 @@ class Runner {
     json stages = json::array();
     double total = 0;
     for (const auto& t : timings()) {
-      stages.push_back({{"stage", t.stage}, {"status", t.status}, {"seconds", t.seconds}, {"detail", t.detail}});
+      stages.push_back({{"stage", t.stage},
+                        {"status", t.status},
+                        {"seconds", t.seconds},
+                        {"cpu_seconds", t.cpu_seconds},
+                        {"peak_rss_mb", t.peak_rss_mb},
+                        {"detail", t.detail}});
       total += t.seconds;
     }
     // The warnings go with the timings so that a script reading timings.json sees a bad stretch
@@ -206,6 +225,25 @@ class Runner {
     if (const StageRecord* r = manifest_.find("odometry"); r && r->summary.contains("quality"))
       j["odometry_quality"] = r->summary["quality"];
     writeFileAtomically(path(out_, "timings.json"), j.dump(1) + "\n");
+  }
+
+  /// <out>/profile.json: the stages (wall, CPU, peak memory) and the sub-steps of this run.
+  void writeProfile(const std::vector<StepProfile::Entry>& entries) {
+    res_.steps = entries;
+    json stages = json::array(), steps = json::array();
+    double peak = 0;
+    for (const auto& t : timings()) {
+      stages.push_back({{"stage", t.stage}, {"status", t.status}, {"seconds", t.seconds},
+                        {"cpu_seconds", t.cpu_seconds}, {"peak_rss_mb", t.peak_rss_mb}});
+      peak = std::max(peak, t.peak_rss_mb);
+    }
+    for (const auto& e : entries)
+      steps.push_back({{"step", e.name}, {"seconds", e.wall_s}, {"cpu_seconds", e.cpu_s}, {"calls", e.calls}});
+    writeFileAtomically(path(out_, "profile.json"),
+                        json{{"stages", stages}, {"steps", steps}, {"peak_rss_mb", peak},
+                             {"threads", std::thread::hardware_concurrency()}}
+                                .dump(1) +
+                            "\n");
   }
 
   RunInputs in_;

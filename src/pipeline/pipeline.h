@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "core/profile.h"
 #include "pipeline/options.h"
 #include "pipeline/report.h"
 #include "pipeline/stages.h"
@@ -34,11 +35,16 @@ struct RunInputs {
   /// Optional --frame YAML (core/output_frame.h): the frame and units of the exports (cloud.las,
   /// cracks.geojson); "" = world. The stage files stay in world.
   std::string frame_file;
+  /// --profile: record the sub-steps (core/profile.h) and write <out>/profile.json with them and
+  /// each stage's wall, CPU and peak memory (which timings.json holds either way).
+  bool profile = false;
 };
 
 struct RunResult {
   std::vector<StageTiming> timings;  ///< every stage of this run (resumed ones with their old time)
   std::string cloud_ply, cracks_json, cracks_csv, report_html, timings_json;
+  std::string profile_json;          ///< <out>/profile.json with --profile ("" otherwise)
+  std::vector<StepProfile::Entry> steps;  ///< --profile: the sub-steps of this run
   std::string cloud_las, cracks_geojson;  ///< the exports in the --frame ("" when absent)
   nlohmann::json summary;            ///< headline figures (also in report.html)
   std::vector<std::string> warnings;

@@ -89,6 +89,8 @@ struct StageTiming {
   std::string status;  ///< "done", "resumed", "handed-in", "not available"
   double seconds = 0;
   std::string detail;
+  double cpu_seconds = 0;  ///< [s] process CPU during the stage
+  double peak_rss_mb = 0;  ///< [MB] peak resident memory during the stage
 };
 
 /// One face's crack map (07-measurement/crackmap_<face>.svg), inlined into the page.

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <array>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +14,29 @@
 
 namespace crackscan::pipeline {
 namespace fs = std::filesystem;
+
+std::string profileText(const RunResult& r, std::size_t top) {
+  std::string s = fmt::format("\nprofile ({})\n{:<14} {:>9} {:>9} {:>7} {:>9}\n", r.profile_json, "stage", "wall s",
+                              "CPU s", "CPU/wall", "peak MB");
+  double wall = 0, cpu = 0, peak = 0;
+  for (const auto& t : r.timings) {
+    s += fmt::format("{:<14} {:>9.1f} {:>9.1f} {:>7.2f} {:>9.0f}\n", t.stage, t.seconds, t.cpu_seconds,
+                     t.seconds > 0 ? t.cpu_seconds / t.seconds : 0.0, t.peak_rss_mb);
+    wall += t.seconds, cpu += t.cpu_seconds, peak = std::max(peak, t.peak_rss_mb);
+  }
+  s += fmt::format("{:<14} {:>9.1f} {:>9.1f} {:>7.2f} {:>9.0f}\n", "total", wall, cpu, wall > 0 ? cpu / wall : 0.0, peak);
+  std::vector<StepProfile::Entry> steps = r.steps;
+  std::sort(steps.begin(), steps.end(), [](const auto& a, const auto& b) { return a.wall_s > b.wall_s; });
+  if (steps.size() > top) steps.resize(top);
+  if (!steps.empty()) {
+    s += fmt::format("\n{:<34} {:>9} {:>9} {:>8} {:>7}\n", "sub-step (top by wall)", "wall s", "CPU s", "calls",
+                     "% run");
+    for (const auto& e : steps)
+      s += fmt::format("{:<34} {:>9.2f} {:>9.2f} {:>8} {:>6.1f}%\n", e.name, e.wall_s, e.cpu_s, e.calls,
+                       wall > 0 ? 100 * e.wall_s / wall : 0.0);
+  }
+  return s;
+}
 
 std::string resultText(const RunResult& r, bool json) {
   if (json) {

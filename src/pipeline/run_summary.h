@@ -10,6 +10,9 @@ namespace crackscan::pipeline {
 /// The stage table with times and the product paths; with `json` one JSON object instead.
 std::string resultText(const RunResult& result, bool json);
 
+/// --profile: per stage wall, CPU, CPU / wall and peak memory, then the `top` sub-steps by wall time.
+std::string profileText(const RunResult& result, std::size_t top = 20);
+
 /// The per-crack table of <out>/cracks.json and, when `gt_dir` is given and the report stage
 /// evaluated the run (08-report/eval.json), the widths against the ground truth per reference crack.
 std::string tablesText(const std::string& out_dir, const std::string& gt_dir);

@@ -1,5 +1,6 @@
 #include "pipeline/stage_context.h"
 
+#include "core/profile.h"
 #include "core/json_file.h"
 
 #include <opencv2/imgcodecs.hpp>
@@ -42,12 +43,14 @@ const std::vector<int>& fastPng() {
 }
 
 cv::Mat readImageOrThrow(const std::string& p, int flags) {
+  ScopedStep step("io/read image");
   cv::Mat m = cv::imread(p, flags);
   if (m.empty()) throw std::runtime_error(p + ": cannot read image");
   return m;
 }
 
 void writeImage(const std::string& p, const cv::Mat& image, const std::vector<int>& params) {
+  ScopedStep step("io/write image");
   std::vector<std::uint8_t> buf;
   const std::string ext = fs::path(p).extension().string();
   if (!cv::imencode(ext, image, buf, params)) throw std::runtime_error(p + ": cannot encode image as " + ext);
@@ -55,5 +58,27 @@ void writeImage(const std::string& p, const cv::Mat& image, const std::vector<in
 }
 
 nlohmann::json readJson(const std::string& p) { return readJsonFile(p); }
+
+AsyncImageWriter::~AsyncImageWriter() {
+  for (auto& f : pending_)
+    if (f.valid()) f.wait();
+}
+
+void AsyncImageWriter::write(const std::string& path, const cv::Mat& image, const std::vector<int>& params) {
+  while (pending_.size() >= max_pending_) {
+    std::future<void> f = std::move(pending_.front());
+    pending_.pop_front();
+    f.get();
+  }
+  pending_.push_back(std::async(std::launch::async, [path, image, params] { writeImage(path, image, params); }));
+}
+
+void AsyncImageWriter::finish() {
+  while (!pending_.empty()) {
+    std::future<void> f = std::move(pending_.front());
+    pending_.pop_front();
+    f.get();
+  }
+}
 
 }  // namespace crackscan::pipeline

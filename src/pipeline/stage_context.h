@@ -4,7 +4,10 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include <algorithm>
+#include <deque>
 #include <functional>
+#include <future>
 #include <string>
 #include <vector>
 
@@ -50,5 +53,25 @@ cv::Mat readImageOrThrow(const std::string& path, int flags);
 /// throws naming the file when it cannot be encoded or written (disk full), never leaves half a file.
 void writeImage(const std::string& path, const cv::Mat& image, const std::vector<int>& params = {});
 nlohmann::json readJson(const std::string& path);
+
+/// writeImage on a worker thread, so that encoding overlaps the stage's next image (PNG encoding
+/// of a 12 MP keyframe takes a quarter of a second on one core). At most `max_pending` writes
+/// wait; a write's exception comes out of the next write() or of finish(). The destructor waits
+/// for the pending writes (and drops their errors: call finish() to see them).
+class AsyncImageWriter {
+ public:
+  explicit AsyncImageWriter(std::size_t max_pending = 2) : max_pending_(std::max<std::size_t>(1, max_pending)) {}
+  ~AsyncImageWriter();
+  AsyncImageWriter(const AsyncImageWriter&) = delete;
+  AsyncImageWriter& operator=(const AsyncImageWriter&) = delete;
+  /// `image` is shared, not copied: the caller must not write into its pixels afterwards.
+  void write(const std::string& path, const cv::Mat& image, const std::vector<int>& params = {});
+  /// Waits for every pending write; rethrows the first failure.
+  void finish();
+
+ private:
+  std::size_t max_pending_;
+  std::deque<std::future<void>> pending_;
+};
 
 }  // namespace crackscan::pipeline

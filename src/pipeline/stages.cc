@@ -55,6 +55,8 @@ Manifest Manifest::load(const std::string& out_dir) {
       r.stage = stageFromString(e.at("stage").get<std::string>());
       r.status = e.value("status", "");
       r.seconds = e.value("seconds", 0.0);
+      r.cpu_seconds = e.value("cpu_seconds", 0.0);
+      r.peak_rss_mb = e.value("peak_rss_mb", 0.0);
       r.outputs = e.value("outputs", std::vector<std::string>{});
       if (e.contains("summary")) r.summary = e["summary"];
       m.records.push_back(std::move(r));
@@ -94,6 +96,8 @@ nlohmann::json Manifest::toJson() const {
                    {"folder", stageDir(r.stage)},
                    {"status", r.status},
                    {"seconds", r.seconds},
+                   {"cpu_seconds", r.cpu_seconds},
+                   {"peak_rss_mb", r.peak_rss_mb},
                    {"outputs", r.outputs},
                    {"summary", r.summary.is_null() ? nlohmann::json::object() : r.summary}});
   return {{"format", "crackscan-run-1"}, {"inputs", inputs.is_null() ? nlohmann::json::object() : inputs},

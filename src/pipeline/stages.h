@@ -43,7 +43,7 @@ std::string stageDir(Stage s);
 struct StageFiles {
   static inline const std::string kTrajectory = stageFile("odometry/trajectory_imu.tum");
   static inline const std::string kTrajectoryLidar = stageFile("odometry/trajectory_lidar.tum");
-  static inline const std::string kDenseMap = stageFile("odometry/map_dense.pcd");
+  static inline const std::string kMap = stageFile("odometry/map.pcd");
   static inline const std::string kCleanCloud = stageFile("cleaning/cloud_clean.ply");
   static inline const std::string kKeyframes = stageFile("keyframes/keyframes.json");
   static inline const std::string kKeyframeImages = stageFile("keyframes/images");
@@ -72,6 +72,8 @@ struct StageRecord {
   double seconds = 0;     ///< wall time
   std::vector<std::string> outputs;  ///< relative to --out
   nlohmann::json summary; ///< stage figures (counts)
+  double cpu_seconds = 0; ///< [s] process CPU (user + system, every thread) during the stage
+  double peak_rss_mb = 0; ///< [MB] peak resident memory during the stage (core/profile.h)
 };
 
 /// manifest.json in --out: the stages done so far, in order, with their times and outputs.

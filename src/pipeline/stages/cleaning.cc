@@ -1,4 +1,5 @@
-// Map cleaning (cloud::cleanCloud, as `crackscan clean`): crop, pre-voxel, SOR, MLS -> cloud_clean.ply.
+// Map cleaning (cloud::cleanCloud, as `crackscan clean`): crop, SOR, MLS -> cloud_clean.ply. The
+// pre-voxel thinning (cleaning.pre_voxel_m) was done by the odometry stage as it built map.pcd.
 #include "pipeline/stages/cleaning.h"
 
 #include <fmt/format.h>
@@ -6,21 +7,30 @@
 
 #include "cloud/clean.h"
 #include "io/ply.h"
+#include "core/profile.h"
 #include "pipeline/stage_context.h"
 
 namespace crackscan::pipeline {
 namespace {
 
 void run(StageContext& ctx) {
-  const cloud::CleanOptions& c = ctx.options.cleaning;
-  const io::PointCloud dense = io::readCloud(ctx.file("odometry/map_dense.pcd"));
+  cloud::CleanOptions c = ctx.options.cleaning;
+  io::PointCloud dense;
+  {
+    ScopedStep step("cleaning/read map");
+    dense = io::readCloud(ctx.file("odometry/map.pcd"));
+  }
+  const StageRecord* odo = ctx.manifest.find("odometry");
+  const std::size_t dense_points =
+      odo && odo->summary.contains("dense_points") ? odo->summary["dense_points"].get<std::size_t>() : dense.size();
+  c.pre_voxel_m = 0;  // map.pcd is thinned already
   cloud::CameraTrack track;
   if (c.needsTrajectory()) track = {ctx.trajectory(), ctx.calibration};
   const cloud::CleanResult cr = cloud::cleanCloud(dense, c, c.needsTrajectory() ? &track : nullptr);
-  spdlog::info("cleaning: {} dense points -> {} after crop {} -> {} after {} mm voxels ({:.1f} s); SOR K={} N={}, "
-               "MLS {} ({} m)",
-               dense.size(), cr.after_view_crop, c.crop, cr.after_pre_voxel, c.pre_voxel_m * 1e3, cr.crop_voxel_s,
-               c.sor_k, c.sor_std_ratio, c.mls ? "on" : "off", c.mls_radius_m);
+  spdlog::info("cleaning: {} dense points -> {} in {} mm voxels (odometry stage) -> {} after crop {} ({:.1f} s); SOR "
+               "K={} N={}, MLS {} ({} m)",
+               dense_points, dense.size(), ctx.options.cleaning.pre_voxel_m * 1e3, cr.after_view_crop, c.crop,
+               cr.crop_voxel_s, c.sor_k, c.sor_std_ratio, c.mls ? "on" : "off", c.mls_radius_m);
   // No map point in any camera view: the camera looks elsewhere than the LiDAR, i.e. the extrinsics
   // are not this rig's (or the view depth is too short for the stand-off).
   if (c.crop == "view" && dense.size() > 0 && cr.after_view_crop == 0)
@@ -31,20 +41,22 @@ void run(StageContext& ctx) {
         dense.size(), c.view_max_depth_m, ctx.inputs.calibration));
   if (cr.cloud.size() == 0)
     throw std::runtime_error("cleaning left no points (crop " + c.crop + "; check cleaning.crop_* options)");
-  io::writePly(ctx.own("cloud_clean.ply"), cr.cloud);
+  {
+    ScopedStep step("cleaning/write ply");
+    io::writePly(ctx.own("cloud_clean.ply"), cr.cloud);
+  }
   ctx.record.summary = {
-      {"dense_points", dense.size()}, {"after_view_crop", cr.after_view_crop}, {"after_crop", cr.after_crop},
-      {"after_sor", cr.after_sor},     {"after_mls", cr.after_mls},             {"points", cr.cloud.size()},
-      {"voxel_s", cr.crop_voxel_s},    {"clean_s", cr.seconds},                 {"after_pre_voxel", cr.after_pre_voxel},
-      {"detail", fmt::format("{} -> crop {} -> voxel {} -> SOR {} -> MLS {} points", dense.size(),
-                             c.crop == "view" ? cr.after_view_crop : cr.after_crop, cr.after_pre_voxel, cr.after_sor,
-                             cr.cloud.size())}};
+      {"dense_points", dense_points}, {"after_pre_voxel", dense.size()}, {"after_view_crop", cr.after_view_crop},
+      {"after_crop", cr.after_crop},  {"after_sor", cr.after_sor},       {"after_mls", cr.after_mls},
+      {"points", cr.cloud.size()},    {"crop_s", cr.crop_voxel_s},       {"clean_s", cr.seconds},
+      {"detail", fmt::format("{} -> voxel {} -> crop {} -> SOR {} -> MLS {} points", dense_points, dense.size(),
+                             c.crop == "view" ? cr.after_view_crop : cr.after_crop, cr.after_sor, cr.cloud.size())}};
 }
 
 }  // namespace
 
 StageDef cleaningStage() {
-  return {"cleaning", "02-cleaning", {"odometry/trajectory_imu.tum", "odometry/map_dense.pcd"}, {"cloud_clean.ply"}, {},
+  return {"cleaning", "02-cleaning", {"odometry/trajectory_imu.tum", "odometry/map.pcd"}, {"cloud_clean.ply"}, {},
           {"cleaning"}, run};
 }
 

@@ -9,6 +9,7 @@
 #include "fusion/driver.h"
 #include "io/las.h"
 #include "io/ply.h"
+#include "core/profile.h"
 #include "pipeline/stage_context.h"
 
 namespace crackscan::pipeline {
@@ -25,7 +26,11 @@ void run(StageContext& ctx) {
   d.keyframes.enabled = false;  // the keyframe stage chose them
   ProgressBar bar("fusion");
   d.progress = bar.callback();
-  const fusion::FusionRun run = fusion::fuseRecording(cloud, ctx.trajectory(), calib, d);
+  fusion::FusionRun run;
+  {
+    ScopedStep step("fusion/fuse");
+    run = fusion::fuseRecording(cloud, ctx.trajectory(), calib, d);
+  }
   bar.finish();
   for (const auto& w : run.warnings) ctx.warn("fusion: " + w);
   const io::PointCloud outc = fusion::toPointCloud(cloud.xyz, run.result);

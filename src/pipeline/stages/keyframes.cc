@@ -9,6 +9,7 @@
 #include <cmath>
 #include <optional>
 
+#include "core/profile.h"
 #include "core/atomic_file.h"
 #include "core/calibration.h"
 #include "core/pose_json.h"
@@ -43,7 +44,11 @@ void run(StageContext& ctx) {
   const std::string images = ctx.own("images");
   ensureDirectory(images);
   const Trajectory traj = ctx.trajectory();
-  const io::PointCloud cloud = io::readCloud(ctx.file("cleaning/cloud_clean.ply"));
+  io::PointCloud cloud;
+  {
+    ScopedStep step("keyframes/read cloud");
+    cloud = io::readCloud(ctx.file("cleaning/cloud_clean.ply"));
+  }
   const Calibration& calib0 = ctx.calibration;
   const PipelineOptions& o = ctx.options;
   const std::string& recording = ctx.inputs.recording;
@@ -54,6 +59,7 @@ void run(StageContext& ctx) {
   json list = json::array();
   std::size_t index = 0, out_of_range = 0, not_kf = 0;
   ProgressBar bar("keyframes");
+  AsyncImageWriter writer;  // encodes keyframe k while image k + 1 is decoded
   io::RecordingHandlers h;
   h.on_image = [&](const ImageFrame& f) {
     const std::size_t i = index++;
@@ -74,8 +80,11 @@ void run(StageContext& ctx) {
       ++out_of_range;
       return;
     }
-    const fusion::KeyframeDecision d =
-        o.keyframes.enabled ? selector->consider(*T) : fusion::KeyframeDecision{true, "all", 0, 0, 0};
+    fusion::KeyframeDecision d{true, "all", 0, 0, 0};
+    if (o.keyframes.enabled) {
+      ScopedStep step("keyframes/select");
+      d = selector->consider(*T);
+    }
     if (!d.keyframe) {
       ++not_kf;
       return;
@@ -83,13 +92,17 @@ void run(StageContext& ctx) {
     const std::string name = formatStampSeconds6(f.stamp);
     cv::Mat img = f.image;
     if (img.depth() != CV_8U) img.convertTo(img, CV_8U, 1.0 / 257);
-    writeImage(images + "/" + name + ".png", img, fastPng());
+    {
+      ScopedStep step("keyframes/write png (wait)");
+      writer.write(images + "/" + name + ".png", img, fastPng());
+    }
     list.push_back({{"index", i}, {"stamp_ns", f.stamp}, {"name", name}, {"reason", d.reason},
                     {"translation_m", d.translation_m}, {"rotation_deg", d.rotation_deg}, {"overlap", d.overlap},
                     {"T_world_camera", poseToJson(*T)}});
     bar.update(i + 1, 0);
   };
   const io::ReadReport rep = io::streamRecording(recording, h, ro);
+  writer.finish();
   bar.finish();
   for (const auto& w : rep.warnings) ctx.warn(w);
   if (index == 0) throw std::runtime_error(recording + ": no camera images (topic " + ro.topics.image + ")");

@@ -14,6 +14,7 @@
 #include "measure/crack_map.h"
 #include "measure/inventory.h"
 #include "measure/measure3d.h"
+#include "core/profile.h"
 #include "pipeline/stage_context.h"
 #include "pipeline/stage_table.h"
 
@@ -53,6 +54,7 @@ nlohmann::json crackMaps(StageContext& ctx, const io::PointCloud& cloud, const m
   const Vec3 up = worldUp(ctx, from_gravity);
   if (!from_gravity) ctx.warn("crack maps: no odometry gravity (01-odometry/scans.json); +z taken as up");
   try {
+    ScopedStep step("measurement/crack maps");
     measure::CrackMaps maps = measure::buildCrackMaps(cloud, inv, co, up);
     for (const auto& w : maps.warnings) ctx.warn(w);
     measure::writeCrackMaps(maps, co, ctx.path(ctx.stage.folder));
@@ -89,7 +91,11 @@ void run(StageContext& ctx) {
   mo.cloud_crop_m = o.measurement.cloud_crop_m;
   ProgressBar bar("measurement");
   mo.progress = bar.callback();
-  const measure::MeasureRun run = measure::measureRecording(cloud, ctx.trajectory(), calib, mo);
+  measure::MeasureRun run;
+  {
+    ScopedStep step("measurement/measure");
+    run = measure::measureRecording(cloud, ctx.trajectory(), calib, mo);
+  }
   bar.finish();
   for (const auto& w : run.warnings) ctx.warn("measurement: " + w);
   measure::writeInventoryJson(run.inventory, ctx.own("measurement.json"), ctx.frames());

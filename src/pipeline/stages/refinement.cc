@@ -9,6 +9,7 @@
 
 #include "core/atomic_file.h"
 #include "core/progress.h"
+#include "core/profile.h"
 #include "pipeline/stage_context.h"
 #include "pipeline/stages/keyframes.h"
 #include "refine/classic_segmenter.h"
@@ -65,6 +66,7 @@ void run(StageContext& ctx) {
   std::uint64_t base_px = 0, final_px = 0;
   double ridge_px = 0;
   json logs = json::array();
+  AsyncImageWriter writer;  // the mask of keyframe k is encoded while k + 1 is refined
   for (std::size_t i = 0; i < kfs.size(); ++i) {
     const auto& k = kfs[i];
     const cv::Mat img = readImageOrThrow(png(images, k.name), cv::IMREAD_COLOR);
@@ -83,12 +85,17 @@ void run(StageContext& ctx) {
     } else {
       cv::Mat(base > 0).convertTo(prob, CV_32F, 1.0 / 255);  // masks without probabilities
     }
-    refine::RefineResult rr = refine::refineImage(img, prob, segmenter.get(), opt);
+    refine::RefineResult rr;
+    {
+      ScopedStep step("refinement/refine image");
+      rr = refine::refineImage(img, prob, segmenter.get(), opt);
+    }
     accepted += rr.accepted();
     rejected += rr.rejected();
     skipped += rr.skipped();
     base_px += cv::countNonZero(rr.base_mask);
     if (ro.ridge_tracking) {
+      ScopedStep ridge_step("refinement/ridge tracking");
       const refine::RidgeTrackResult t = refine::extendAlongRidges(rr.mask, img, ro.ridge);
       rr.mask.setTo(255, t.added);
       ridge_ends += t.ends;
@@ -96,12 +103,13 @@ void run(StageContext& ctx) {
       ridge_px += t.length_px;
     }
     final_px += cv::countNonZero(rr.mask);
-    writeImage(png(masks, k.name), rr.mask, fastPng());
+    writer.write(png(masks, k.name), rr.mask, fastPng());
     writeFileAtomically((fs::path(log_dir) / (k.name + ".json")).string(), refine::refineLog(rr).dump(1) + "\n");
     logs.push_back({{"image", k.name}, {"crops", rr.crops.size()}, {"accepted", rr.accepted()},
                     {"rejected", rr.rejected()}, {"skipped", rr.skipped()}});
     bar.update(i + 1, kfs.size());
   }
+  writer.finish();
   bar.finish();
   writeFileAtomically(ctx.own("summary.json"), json{{"images", logs}}.dump(1) + "\n");
   ctx.record.summary = {{"method", ro.method}, {"accepted", accepted}, {"rejected", rejected}, {"skipped", skipped},

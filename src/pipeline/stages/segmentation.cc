@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <filesystem>
 
+#include "core/profile.h"
 #include "core/atomic_file.h"
 #include "core/progress.h"
 #include "fusion/driver.h"
@@ -61,23 +62,37 @@ void run(StageContext& ctx) {
   std::uint64_t crack_px = 0;
   double used_downscale = so.downscale;
   const std::string images = ctx.file("keyframes/images");
+  AsyncImageWriter writer(3);  // the masks of keyframe k are encoded while k + 1 is segmented
   for (std::size_t i = 0; i < kfs.size(); ++i) {
-    cv::Mat img = readImageOrThrow(images + "/" + kfs[i].name + ".png", cv::IMREAD_COLOR);
+    cv::Mat img;
+    {
+      ScopedStep step("segmentation/read image");
+      img = readImageOrThrow(images + "/" + kfs[i].name + ".png", cv::IMREAD_COLOR);
+    }
     po.downscale = so.downscale > 0 ? so.downscale : std::max(1.0, static_cast<double>(img.cols) / so.auto_width_px);
     used_downscale = po.downscale;
     // The filter's sizes are in pixels of the network's input; the mask here is full resolution.
     po.shape_filter_options = seg::scaledShapeFilterOptions(seg::ShapeFilterOptions{}, po.downscale);
-    cv::Mat prob = seg::predictProbability(m.net, m.norm, img, po);
-    const cv::Mat mask = seg::binaryMask(prob, thr, po);
+    cv::Mat prob, mask;
+    {
+      ScopedStep step("segmentation/network");
+      prob = seg::predictProbability(m.net, m.norm, img, po);
+    }
+    {
+      ScopedStep step("segmentation/mask + shape filter");
+      mask = seg::binaryMask(prob, thr, po);
+    }
     // Filtered-out pixels lose their probability too, so refinement and fusion agree.
     if (po.shape_filter) prob.setTo(0, (prob > thr) & ~mask);
     cv::Mat p8;
     prob.convertTo(p8, CV_8U, 255.0);
     crack_px += cv::countNonZero(mask);
-    writeImage(probs + "/" + kfs[i].name + ".png", p8, fastPng());
-    writeImage(masks + "/" + kfs[i].name + ".png", mask, fastPng());
+    ScopedStep step("segmentation/write png (wait)");
+    writer.write(probs + "/" + kfs[i].name + ".png", p8, fastPng());
+    writer.write(masks + "/" + kfs[i].name + ".png", mask, fastPng());
     bar.update(i + 1, kfs.size());
   }
+  writer.finish();
   ctx.record.summary = {{"model", model_path}, {"threshold", thr}, {"downscale", used_downscale}, {"masks", kfs.size()},
                         {"crack_pixels", crack_px},
                         {"detail", fmt::format("{} on {} keyframes (downscale {}), {} crack pixels",
