@@ -10,6 +10,7 @@
 #include <memory>
 
 #include "app/commands.h"
+#include "core/atomic_file.h"
 #include "core/calibration.h"
 #include "core/progress.h"
 #include "io/tum.h"
@@ -41,13 +42,23 @@ void runOdometryCommand(const OdometryArgs& a) {
   o.imu_acc_in_g = calib.imu_acc_in_g;
   if (!a.trajectory.empty()) o.trajectory = io::readTum(a.trajectory, order(a.tum_order));
   spdlog::info("{} {}", o.trajectory.empty() ? "odometry on" : "mapping with the handed-in trajectory:", a.recording);
+  // The dense map goes to disk scan by scan: a long recording's map is never held.
+  std::unique_ptr<lio::DenseMapWriter> dense;
+  if (o.lio.keep_dense_points) {
+    ensureDirectory(a.out);
+    dense = std::make_unique<lio::DenseMapWriter>(a.out + "/map_dense." + a.map_format, a.map_format);
+    o.dense_sink = [&dense](const lio::DensePoints& d, std::uint32_t scan) { dense->add(d, scan); };
+  }
   ProgressBar bar("odometry");
   const lio::RecordingOdometry r = lio::runRecordingOdometry(a.recording, calib.T_imu_lidar, o, bar.callback());
   bar.finish();
+  const std::size_t dense_points = dense ? dense->close() : 0;
+  if (dense && dense_points == 0) std::remove((a.out + "/map_dense." + a.map_format).c_str());  // no map, no file
   const lio::OdometryResult& res = r.odometry;
   for (const auto& w : r.read.warnings) spdlog::warn("{}", w);
   for (const auto& w : res.report.warnings) spdlog::warn("{}", w);
-  const lio::OutputFiles files = lio::writeOdometryOutputs(a.out, res, a.map_format);
+  const lio::OutputFiles files = lio::writeOdometryOutputs(
+      a.out, res, a.map_format, dense && dense_points > 0 ? a.out + "/map_dense." + a.map_format : "");
   const double per_scan_ms = res.scans.empty() ? 0.0 : 1e3 * res.report.total_time_s / res.scans.size();
   std::vector<double> times;
   for (const auto& s : res.scans)
@@ -61,7 +72,7 @@ void runOdometryCommand(const OdometryArgs& a) {
                   {"scans_csv", files.stats_csv},           {"scans_json", files.stats_json},
                   {"dense_map", files.dense_map}};
     j["mode"] = r.handed_in ? "given-trajectory" : "odometry";
-    j["dense_points"] = res.dense.size();
+    j["dense_points"] = dense_points;
     j["mean_ms_per_scan"] = per_scan_ms;
     j["median_ms_per_updated_scan"] = median_ms;
     j["realtime_factor"] = rt;
@@ -75,7 +86,7 @@ void runOdometryCommand(const OdometryArgs& a) {
                rep.skipped_before_imu + rep.skipped_after_imu + rep.skipped_out_of_order + rep.skipped_empty +
                    rep.skipped_outside_trajectory);
   spdlog::info("{:.1f} ms per scan (median {:.1f} ms, {:.1f}x real time), {} dense points, peak memory {:.0f} MiB",
-               per_scan_ms, median_ms, rt, res.dense.size(), peakRssMiB());
+               per_scan_ms, median_ms, rt, dense_points, peakRssMiB());
   spdlog::info("wrote {} {} {} {} {}", files.trajectory_imu, files.trajectory_lidar, files.stats_csv, files.stats_json,
                files.dense_map);
 }

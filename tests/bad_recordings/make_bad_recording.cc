@@ -5,9 +5,11 @@
 // IN is read whole (io::readRecording), changed as CASE says, and written to OUT (a bag, unless
 // CASE says folder) in the order CASE gives; record (receive) time stays monotonic where header
 // stamps go back, as with a real recorder. Byte-level cases (truncation, a missing index) are in
-// run_catalogue.sh, except `no-index`, which needs the bag header's index_pos.
+// run_catalogue.sh, except `no-index`, which needs the bag header's index_pos. `repeat-N` writes
+// the recording N times back to back (a large bag for the memory limit).
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -182,6 +184,34 @@ int run(const std::string& kase, const std::string& in, const std::string& out) 
   } else if (kase == "folder" || kase == "folder-png") {
     folder = true;
     if (kase == "folder-png") wo.image_format = "png";
+  } else if (kase.rfind("repeat-", 0) == 0) {
+    // A long recording for the memory limit (docs/results/reliability.md): the good one N times
+    // back to back, each copy 0.1 s after the last (the rig jumps back to the start each time).
+    const int n = std::stoi(kase.substr(7));
+    if (n < 1) throw std::invalid_argument("repeat-N: N must be >= 1");
+    const TimeNs span = std::max(r.imu.back().t, r.scans.back().stamp) - std::min(r.imu.front().t, r.scans.front().stamp) +
+                        kSecond / 10;
+    const std::vector<Item> once = byTime(r);
+    auto w = io::openBagWriter(out, wo);
+    for (int k = 0; k < n; ++k) {
+      for (const Item& it : once) {
+        if (it.kind == Item::kScan) {
+          LidarScan s = r.scans[it.index];
+          s.stamp += k * span;
+          w->write(s);
+        } else if (it.kind == Item::kImu) {
+          ImuSample s = r.imu[it.index];
+          s.t += k * span;
+          w->write(s);
+        } else {
+          ImageFrame f = r.images[it.index];
+          f.stamp += k * span;
+          w->write(f);
+        }
+      }
+    }
+    w->close();
+    return 0;
   } else {
     std::cerr << "unknown case '" << kase << "'\n";
     return 2;
