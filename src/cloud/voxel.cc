@@ -37,6 +37,7 @@ void VoxelAccumulator::grow() {
 }
 
 void VoxelAccumulator::add(const Eigen::Vector3f& p, const double* values) {
+  if (released_) throw std::logic_error("VoxelAccumulator::add after releaseIndex()");
   if (!p.allFinite()) return;
   const std::uint64_t key = packVoxelKey(static_cast<std::int64_t>(std::floor(p.x() * inv_)),
                                          static_cast<std::int64_t>(std::floor(p.y() * inv_)),
@@ -65,18 +66,38 @@ void VoxelAccumulator::add(const Eigen::Vector3f& p, const double* values) {
   ++added_;
 }
 
-io::PointCloud VoxelAccumulator::cloud() const {
-  io::PointCloud out;
-  const std::size_t nv = n_.size(), nf = names_.size();
-  out.xyz.resize(nv);
-  for (std::size_t k = 0; k < nv; ++k) out.xyz[k] = (sum_[k] / n_[k]).cast<float>();
+void VoxelAccumulator::cloudRange(std::size_t first, std::size_t n, io::PointCloud& out) const {
+  const std::size_t nf = names_.size();
+  if (first + n > n_.size()) throw std::out_of_range("VoxelAccumulator::cloudRange beyond the last voxel");
+  out = layout();
+  out.xyz.resize(n);
+  for (std::size_t k = 0; k < n; ++k) out.xyz[k] = (sum_[first + k] / n_[first + k]).cast<float>();
   for (std::size_t f = 0; f < nf; ++f) {
-    std::vector<double> col(nv);
-    for (std::size_t k = 0; k < nv; ++k)
-      col[k] = static_cast<int>(f) == time_field_ ? values_[k * nf + f] : values_[k * nf + f] / n_[k];
+    std::vector<double> col(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::size_t v = first + k;
+      col[k] = static_cast<int>(f) == time_field_ ? values_[v * nf + f] : values_[v * nf + f] / n_[v];
+    }
     out.setField(names_[f], std::move(col), types_[f]);
   }
+}
+
+io::PointCloud VoxelAccumulator::layout() const {
+  io::PointCloud out;
+  for (std::size_t f = 0; f < names_.size(); ++f) out.setField(names_[f], {}, types_[f]);
   return out;
+}
+
+io::PointCloud VoxelAccumulator::cloud() const {
+  io::PointCloud out;
+  cloudRange(0, n_.size(), out);
+  return out;
+}
+
+void VoxelAccumulator::releaseIndex() {
+  keys_ = {};
+  slots_ = {};
+  released_ = true;
 }
 
 io::PointCloud voxelThin(const io::PointCloud& cloud, double leaf_m) {

@@ -29,6 +29,12 @@ class VoxelAccumulator {
   std::size_t pointsAdded() const { return added_; }
   std::size_t voxels() const { return n_.size(); }
   io::PointCloud cloud() const;
+  /// Voxels first .. first + n - 1 of cloud() into `out` (for io::writePcdChunked).
+  void cloudRange(std::size_t first, std::size_t n, io::PointCloud& out) const;
+  /// An empty cloud with the fields and types of cloud().
+  io::PointCloud layout() const;
+  /// Frees the voxel index (a third of the memory) once nothing more is added; add() then throws.
+  void releaseIndex();
 
  private:
   double inv_;
@@ -42,6 +48,7 @@ class VoxelAccumulator {
   std::vector<std::uint64_t> keys_;
   std::vector<std::uint32_t> slots_;
   int shift_ = 64;
+  bool released_ = false;
   std::vector<Eigen::Vector3d> sum_;
   std::vector<std::uint32_t> n_;
   std::vector<double> values_;  ///< voxel-major: sums (the first value for "time")

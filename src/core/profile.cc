@@ -2,6 +2,7 @@
 
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -40,12 +41,41 @@ std::size_t peakRssBytes() {
 
 std::size_t currentRssBytes() { return procStatusBytes("VmRSS"); }
 
-bool resetPeakRss() {
-  std::ofstream f("/proc/self/clear_refs");
-  if (!f) return false;
-  f << "5";
-  f.flush();
-  return static_cast<bool>(f);
+RssSampler::RssSampler(int period_ms) : peak_(currentRssBytes()) {
+  thread_ = std::thread([this, period_ms] { loop(period_ms); });
+}
+
+RssSampler::~RssSampler() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  stop_cv_.notify_all();
+  thread_.join();
+}
+
+void RssSampler::loop(int period_ms) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (!stop_) {
+    lock.unlock();
+    const std::size_t rss = currentRssBytes();
+    lock.lock();
+    peak_ = std::max(peak_, rss);
+    stop_cv_.wait_for(lock, std::chrono::milliseconds(period_ms), [this] { return stop_; });
+  }
+}
+
+void RssSampler::mark() {
+  const std::size_t rss = currentRssBytes();
+  std::lock_guard<std::mutex> lock(mutex_);
+  peak_ = rss;
+}
+
+std::size_t RssSampler::peakBytes() {
+  const std::size_t rss = currentRssBytes();
+  std::lock_guard<std::mutex> lock(mutex_);
+  peak_ = std::max(peak_, rss);
+  return peak_;
 }
 
 StepProfile& StepProfile::global() {

@@ -2,28 +2,31 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <thread>
 #include <vector>
 
 namespace crackscan {
 namespace {
 
-TEST(Profile, CpuAndRssAreReadAndThePeakFollowsAnAllocation) {
+TEST(Profile, CpuAndRssAreReadAndTheSamplerSeesAStagesPeak) {
   const double cpu0 = processCpuSeconds();
   volatile double x = 0;
   for (int i = 0; i < 20000000; ++i) x = x + 1e-9 * i;
   EXPECT_GT(processCpuSeconds(), cpu0);
   const std::size_t rss = currentRssBytes();
   ASSERT_GT(rss, 0u) << "no /proc/self/status";
-  const bool reset = resetPeakRss();
-  const std::size_t peak0 = peakRssBytes();
+  RssSampler sampler(5);
+  sampler.mark();
   {
     std::vector<char> big(200u << 20, 1);  // 200 MiB, touched
-    EXPECT_GE(peakRssBytes(), peak0 + (150u << 20));
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    EXPECT_GE(peakRssBytes(), rss + (150u << 20));
   }
-  if (!reset) GTEST_SKIP() << "/proc/self/clear_refs not writable: no per-stage peak";
-  ASSERT_TRUE(resetPeakRss());
-  EXPECT_LT(peakRssBytes(), currentRssBytes() + (50u << 20)) << "the reset did not lower the peak";
+  EXPECT_GE(sampler.peakBytes(), rss + (150u << 20)) << "the sampler missed the stretch's peak";
+  sampler.mark();  // the next stretch starts from what is resident now
+  EXPECT_LT(sampler.peakBytes(), currentRssBytes() + (50u << 20));
+  EXPECT_GE(peakRssBytes(), rss + (150u << 20)) << "the process peak must stay for /usr/bin/time";
 }
 
 TEST(Profile, StepsAccumulateAcrossCallsAndThreadsOnlyWhenEnabled) {

@@ -1,7 +1,7 @@
 // PCD v0.7 (PCL's format spec: pointclouds.org/documentation/tutorials/pcd_file_format.html).
-#include "core/profile.h"
 #include "io/pcd.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "core/atomic_file.h"
+#include "core/profile.h"
 #include "io/detail.h"
 
 namespace crackscan::io {
@@ -358,6 +359,57 @@ PointCloud readPcd(const std::string& path) {
   return cloud;
 }
 
+namespace {
+
+std::string pcdHeader(const std::vector<std::string>& names, const std::vector<detail::ColumnOut>& outs,
+                      std::size_t points, PcdFormat format) {
+  std::string header = "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z";
+  for (const auto& n : names) header += " " + n;
+  header += "\nSIZE 4 4 4";
+  for (const auto& o : outs) header += " " + std::to_string(scalarSize(o.type));
+  header += "\nTYPE F F F";
+  for (const auto& o : outs) header += std::string(" ") + pcdTypeChar(o.type);
+  header += "\nCOUNT 1 1 1";
+  for (std::size_t i = 0; i < outs.size(); ++i) header += " 1";
+  const std::string n = std::to_string(points);
+  header += "\nWIDTH " + n + "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + n + "\nDATA " +
+            (format == PcdFormat::kBinary ? "binary" : "ascii") + "\n";
+  return header;
+}
+
+}  // namespace
+
+void writePcdChunked(const std::string& path, const PointCloud& layout, std::size_t count,
+                     const std::function<void(std::size_t, std::size_t, PointCloud&)>& fill, std::size_t chunk_points) {
+  ScopedStep step("io/write pcd");
+  if (layout.has("red") && layout.has("green") && layout.has("blue"))
+    throw std::invalid_argument(path + ": writePcdChunked does not pack rgb");
+  if (chunk_points == 0) throw std::invalid_argument(path + ": chunk_points must be > 0");
+  std::vector<std::string> names;
+  std::vector<detail::ColumnOut> types;
+  for (const auto& [name, values] : layout.fields) {
+    names.push_back(name);
+    types.push_back({layout.typeOf(name), nullptr});
+  }
+  const std::string header = pcdHeader(names, types, count, PcdFormat::kBinary);
+  writeFileAtomically(path, [&](std::ostream& os) {
+    os << header;
+    PointCloud chunk;
+    for (std::size_t first = 0; first < count; first += chunk_points) {
+      const std::size_t n = std::min(chunk_points, count - first);
+      chunk = PointCloud{};
+      fill(first, n, chunk);
+      if (chunk.size() != n)
+        throw std::logic_error(path + ": chunk at " + std::to_string(first) + " has " + std::to_string(chunk.size()) +
+                               " points, expected " + std::to_string(n));
+      detail::requireFieldSizes(path, chunk);
+      std::vector<detail::ColumnOut> outs;
+      for (const auto& name : names) outs.push_back({layout.typeOf(name), &chunk.fields.at(name)});
+      detail::writePointRows(os, chunk, outs, true);
+    }
+  });
+}
+
 void writePcd(const std::string& path, const PointCloud& cloud, PcdFormat format) {
   ScopedStep step("io/write pcd");
   detail::requireFieldSizes(path, cloud);
@@ -384,17 +436,7 @@ void writePcd(const std::string& path, const PointCloud& cloud, PcdFormat format
     names.push_back(name);
     outs.push_back({cloud.typeOf(name), &values});
   }
-  std::string header = "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z";
-  for (const auto& n : names) header += " " + n;
-  header += "\nSIZE 4 4 4";
-  for (const auto& o : outs) header += " " + std::to_string(scalarSize(o.type));
-  header += "\nTYPE F F F";
-  for (const auto& o : outs) header += std::string(" ") + pcdTypeChar(o.type);
-  header += "\nCOUNT 1 1 1";
-  for (std::size_t i = 0; i < outs.size(); ++i) header += " 1";
-  const std::string n = std::to_string(cloud.size());
-  header += "\nWIDTH " + n + "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + n + "\nDATA " +
-            (format == PcdFormat::kBinary ? "binary" : "ascii") + "\n";
+  const std::string header = pcdHeader(names, outs, cloud.size(), format);
   writeFileAtomically(path, [&](std::ostream& os) {
     os << header;
     detail::writePointRows(os, cloud, outs, format == PcdFormat::kBinary);

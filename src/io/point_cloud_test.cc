@@ -1,7 +1,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <limits>
 
 #include "io/detail.h"
@@ -60,6 +62,34 @@ TEST(Pcd, BinaryRoundTripAllTypes) {
   const PointCloud c = makeTypedCloud(50);
   writePcd(d / "a.pcd", c, PcdFormat::kBinary);
   expectSameCloud(c, readPcd(d / "a.pcd"));
+}
+
+TEST(Pcd, ChunkedWriteIsTheSameFileAsAWholeWrite) {
+  TempDir d;
+  const PointCloud c = makeTypedCloud(50);
+  writePcd(d / "whole.pcd", c, PcdFormat::kBinary);
+  PointCloud layout;
+  for (const auto& [name, v] : c.fields) layout.setField(name, {}, c.typeOf(name));
+  std::size_t calls = 0;
+  writePcdChunked(
+      d / "chunked.pcd", layout, c.size(),
+      [&](std::size_t first, std::size_t n, PointCloud& chunk) {
+        ++calls;
+        chunk.xyz.assign(c.xyz.begin() + first, c.xyz.begin() + first + n);
+        for (const auto& [name, v] : c.fields)
+          chunk.setField(name, std::vector<double>(v.begin() + first, v.begin() + first + n), c.typeOf(name));
+      },
+      7);
+  EXPECT_EQ(calls, 8u);  // 7 x 7 + 1
+  auto slurp = [](const std::string& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  EXPECT_EQ(slurp(d / "whole.pcd"), slurp(d / "chunked.pcd"));
+  // A chunk of the wrong length is a bug of the caller, and leaves no file.
+  EXPECT_THROW(writePcdChunked(d / "bad.pcd", layout, 10, [](std::size_t, std::size_t, PointCloud&) {}),
+               std::logic_error);
+  EXPECT_FALSE(std::filesystem::exists(d / "bad.pcd"));
 }
 
 TEST(Pcd, AsciiRoundTripAllTypes) {

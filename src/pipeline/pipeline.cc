@@ -86,9 +86,10 @@ class Runner {
     StepProfile& steps = StepProfile::global();
     steps.clear();
     steps.enable(in_.profile);
+    RssSampler rss;
     for (Stage s = from; s <= to; s = Stage(s.index() + 1)) {
       const StageDef& def = s.def();
-      resetPeakRss();  // each stage's own peak (else the process peak so far)
+      rss.mark();  // each stage's own peak
       const double cpu0 = processCpuSeconds();
       const auto t0 = Clock::now();
       spdlog::info("[{}/{}] {}", s.index() + 1, table.size(), def.name);
@@ -112,7 +113,7 @@ class Runner {
       r.outputs.insert(r.outputs.end(), def.products.begin(), def.products.end());
       r.seconds = since(t0);
       r.cpu_seconds = processCpuSeconds() - cpu0;
-      r.peak_rss_mb = peakRssBytes() / 1e6;
+      r.peak_rss_mb = rss.peakBytes() / 1e6;
       spdlog::info("[{}/{}] {} {} in {:.1f} s (CPU {:.1f} s, peak {:.0f} MB)", s.index() + 1, table.size(), def.name,
                    r.status, r.seconds, r.cpu_seconds, r.peak_rss_mb);
       manifest_.set(r);

@@ -62,9 +62,13 @@ class MapBuilder {
     if (pending_.valid()) pending_.get();
     ScopedStep step("odometry/write map");
     if (writer_) return writer_->close();
-    const io::PointCloud c = voxels_->cloud();
-    io::writePcd(path_, c, io::PcdFormat::kBinary);
-    return c.size();
+    voxels_->releaseIndex();
+    // In chunks: the voxel sums and a whole cloud of them would double the stage's peak.
+    io::writePcdChunked(path_, voxels_->layout(), voxels_->voxels(),
+                        [this](std::size_t first, std::size_t n, io::PointCloud& chunk) {
+                          voxels_->cloudRange(first, n, chunk);
+                        });
+    return voxels_->voxels();
   }
 
  private:
