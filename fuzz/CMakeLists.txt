@@ -1,5 +1,6 @@
 # fuzz: libFuzzer targets for the readers of outside data, with ASan + UBSan (docs/fuzzing.md).
-# Configured by -DCRACKSCAN_FUZZ=ON with clang; scripts/fuzz.sh configures build-fuzz/, builds,
+# Configured by -DCRACKSCAN_FUZZ=ON with clang; scripts/fuzz.sh configures build-fuzz/ (no
+# LibTorch) and, for the LibTorch readers, build-fuzz-torch/ (-DCRACKSCAN_WITH_TORCH=ON), builds,
 # makes the corpora and runs each target. Only the libraries the targets link are built.
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "CRACKSCAN_FUZZ needs clang for libFuzzer: configure with "
@@ -11,9 +12,11 @@ set(CRACKSCAN_FUZZ_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover
   -fno-omit-frame-pointer)
 
 # Our libraries get the sanitizers and libFuzzer's coverage instrumentation too, so that a bug
-# inside a reader is caught where it happens and the fuzzer sees the readers' branches.
+# inside a reader is caught where it happens and the fuzzer sees the readers' branches. LibTorch
+# itself is not instrumented.
 foreach(lib crackscan_core crackscan_io crackscan_sim crackscan_lio crackscan_cloud crackscan_fusion
-            crackscan_refine crackscan_measure crackscan_pipeline)
+            crackscan_calib crackscan_refine crackscan_measure crackscan_monitor crackscan_seg
+            crackscan_seg_eval crackscan_sam crackscan_pipeline)
   if(TARGET ${lib})
     target_compile_options(${lib} PRIVATE ${CRACKSCAN_FUZZ_SANITIZERS} -fsanitize=fuzzer-no-link)
   endif()
@@ -45,9 +48,22 @@ crackscan_add_fuzzer(scene_fuzz SOURCES scene_fuzz.cc DEPS crackscan_sim)
 crackscan_add_fuzzer(options_fuzz SOURCES options_fuzz.cc DEPS crackscan_pipeline)
 set_target_properties(options_fuzz PROPERTIES EXCLUDE_FROM_ALL ON)
 
-# Helper for the corpora: writes small valid files with crackscan's own writers.
-add_executable(fuzz_make_seeds make_seeds.cc)
-target_link_libraries(fuzz_make_seeds PRIVATE crackscan_io)
-target_compile_options(fuzz_make_seeds PRIVATE ${CRACKSCAN_FUZZ_SANITIZERS})
-target_link_options(fuzz_make_seeds PRIVATE ${CRACKSCAN_FUZZ_SANITIZERS})
-crackscan_set_warnings(fuzz_make_seeds)
+# Helpers for the corpora: write small valid files with crackscan's own writers.
+function(crackscan_add_seed_maker name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  target_compile_options(${name} PRIVATE ${CRACKSCAN_FUZZ_SANITIZERS})
+  target_link_options(${name} PRIVATE ${CRACKSCAN_FUZZ_SANITIZERS})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  crackscan_set_warnings(${name})
+endfunction()
+crackscan_add_seed_maker(fuzz_make_seeds SOURCES make_seeds.cc DEPS crackscan_io)
+
+# The LibTorch readers (-DCRACKSCAN_WITH_TORCH=ON, build-fuzz-torch/ in scripts/fuzz.sh).
+if(TARGET crackscan_sam AND TARGET crackscan_seg)
+  crackscan_add_fuzzer(checkpoint_fuzz SOURCES checkpoint_fuzz.cc DEPS crackscan_sam)
+  crackscan_add_fuzzer(pickle_fuzz SOURCES pickle_fuzz.cc DEPS crackscan_sam)
+  crackscan_add_fuzzer(model_json_fuzz SOURCES model_json_fuzz.cc DEPS crackscan_seg)
+  crackscan_add_seed_maker(fuzz_make_torch_seeds SOURCES make_torch_seeds.cc DEPS crackscan_sam crackscan_seg)
+endif()

@@ -1,10 +1,15 @@
 #include "sam/checkpoint.h"
 
 #include <caffe2/serialize/inline_container.h>
+#include <caffe2/serialize/versions.h>
 
+#include <cctype>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <stdexcept>
+#include <unordered_map>
+#include <unordered_set>
 
 #include "core/atomic_file.h"
 
@@ -40,21 +45,65 @@ bool storageDtype(const std::string& name, torch::ScalarType& dtype) {
   return true;
 }
 
+// Nesting beyond this is refused: state dicts nest a few levels (a training checkpoint's optimizer
+// state is the deepest, about 5), while flattening and the objects' destructors recurse once per
+// level (a 64 KB pickle nests 64000 one-tuples).
+constexpr int kMaxNesting = 200;
+// Tensor ranks beyond this are refused (no checkpoint tensor comes close).
+constexpr size_t kMaxRank = 64;
+// A view that repeats its storage's elements (a stride of 0, overlapping strides) is copied only up
+// to this many elements, so that a small file cannot ask for gigabytes.
+constexpr int64_t kMaxRepeatedViewElements = int64_t(1) << 24;
+
+bool isContainer(const PickleValue& v) {
+  return v.kind == Kind::Tuple || v.kind == Kind::List || v.kind == Kind::Dict || v.kind == Kind::Object;
+}
+
+// The k-th child of a container (items, then dict keys and values), nullptr past the last.
+const PickleValue* childAt(const PickleValue& v, size_t k) {
+  if (k < v.items.size()) return v.items[k].get();
+  k -= v.items.size();
+  if (k < 2 * v.dict.size()) return (k % 2 ? v.dict[k / 2].second : v.dict[k / 2].first).get();
+  return nullptr;
+}
+
 class Unpickler {
  public:
   Unpickler(const std::string& data, const PersistentLoader& pl, const std::string& what)
       : d_(data), pl_(pl), what_(what) {}
+  Unpickler(const Unpickler&) = delete;
+  Unpickler& operator=(const Unpickler&) = delete;
+  // A failed pickle may leave cycles (a dict set into itself through the memo) or deep nesting:
+  // every container it made is emptied first, so nothing leaks and no destructor recurses deeply.
+  ~Unpickler() {
+    if (checked_) return;
+    std::vector<PickleRef> alive;
+    for (const auto& w : made_)
+      if (PickleRef v = w.lock()) alive.push_back(std::move(v));
+    for (const auto& v : alive) {
+      v->items.clear();
+      v->dict.clear();
+    }
+  }
 
   PickleRef run() {
+    PickleRef result = parse();
+    checkGraph();
+    checked_ = true;
+    return result;
+  }
+
+ private:
+  PickleRef parse() {
     while (pos_ < d_.size()) {
       const size_t at = pos_;
       const uint8_t code = u8();
       switch (code) {
         case 0x80: u8(); break;                 // PROTO
         case op::FRAME: bytes(8); break;        // FRAME: framing is transparent here
-        case op::EMPTY_DICT: push(PickleValue::make(Kind::Dict)); break;
-        case op::EMPTY_LIST: push(PickleValue::make(Kind::List)); break;
-        case op::EMPTY_TUPLE: push(PickleValue::make(Kind::Tuple)); break;
+        case op::EMPTY_DICT: push(make(Kind::Dict)); break;
+        case op::EMPTY_LIST: push(make(Kind::List)); break;
+        case op::EMPTY_TUPLE: push(make(Kind::Tuple)); break;
         case op::MARK: marks_.push_back(stack_.size()); break;
         case 'X': pushString(bytes(le(4))); break;            // BINUNICODE
         case 0x8c: pushString(bytes(u8())); break;            // SHORT_BINUNICODE
@@ -94,32 +143,32 @@ class Unpickler {
           for (int k = 0; k < 8; ++k) bits = (bits << 8) | static_cast<uint8_t>(b[k]);
           double v;
           std::memcpy(&v, &bits, 8);
-          auto r = PickleValue::make(Kind::Float);
+          auto r = make(Kind::Float);
           r->f = v;
           push(r);
           break;
         }
         case op::TUPLE: {
-          auto t = PickleValue::make(Kind::Tuple);
+          auto t = make(Kind::Tuple);
           t->items = popToMark(at);
           push(t);
           break;
         }
         case op::TUPLE1: case op::TUPLE2: case op::TUPLE3: {
           const size_t n = code - op::TUPLE1 + 1;
-          auto t = PickleValue::make(Kind::Tuple);
+          auto t = make(Kind::Tuple);
           t->items.resize(n);
           for (size_t k = n; k-- > 0;) t->items[k] = pop(at);
           push(t);
           break;
         }
         case op::NEWTRUE: case op::NEWFALSE: {
-          auto r = PickleValue::make(Kind::Bool);
+          auto r = make(Kind::Bool);
           r->b = code == op::NEWTRUE;
           push(r);
           break;
         }
-        case 'N': push(PickleValue::make(Kind::None)); break;
+        case 'N': push(make(Kind::None)); break;
         case op::BINPERSID: {
           const PickleRef pid = pop(at);
           if (!pl_) fail(at, "persistent id without a loader");
@@ -129,6 +178,16 @@ class Unpickler {
         case op::REDUCE: {
           const PickleRef args = pop(at), fn = pop(at);
           push(reduce(fn, args, at));
+          break;
+        }
+        case 0x81: case 0x92: {  // NEWOBJ, NEWOBJ_EX: cls.__new__(cls, *args) (argparse.Namespace)
+          if (code == 0x92) pop(at);  // keyword arguments
+          const PickleRef args = pop(at), cls = pop(at);
+          if (cls->kind != Kind::Global || args->kind != Kind::Tuple) fail(at, "NEWOBJ needs a global and a tuple");
+          auto r = make(Kind::Object);
+          r->s = cls->s;
+          r->items = args->items;
+          push(r);
           break;
         }
         case op::BUILD: pop(at); top(at); break;  // state (OrderedDict._metadata etc.) not needed
@@ -166,7 +225,50 @@ class Unpickler {
     throw std::runtime_error(what_ + ": pickle ends without STOP");
   }
 
- private:
+  // Every container made (the result, what is left on the stack and in the memo) must be acyclic
+  // and nested at most kMaxNesting deep; iterative, each container visited once.
+  void checkGraph() const {
+    std::unordered_map<const PickleValue*, int> height;  // -1: on the current path
+    struct Frame {
+      const PickleValue* v;
+      size_t next;
+    };
+    std::vector<Frame> path;
+    for (const auto& w : made_) {
+      const PickleRef root = w.lock();
+      if (!root || height.count(root.get())) continue;
+      height[root.get()] = -1;
+      path.push_back({root.get(), 0});
+      while (!path.empty()) {
+        const PickleValue* v = path.back().v;
+        if (const PickleValue* c = childAt(*v, path.back().next++)) {
+          if (!isContainer(*c)) continue;
+          const auto it = height.find(c);
+          if (it == height.end()) {
+            height[c] = -1;
+            path.push_back({c, 0});
+          } else if (it->second < 0) {
+            throw std::runtime_error(what_ + ": an object contains itself (recursive pickle)");
+          }
+          continue;
+        }
+        int h = 1;
+        for (size_t k = 0; const PickleValue* c = childAt(*v, k); ++k)
+          if (isContainer(*c)) h = std::max(h, height.at(c) + 1);
+        if (h > kMaxNesting)
+          throw std::runtime_error(what_ + ": objects nested more than " + std::to_string(kMaxNesting) +
+                                   " deep");
+        height[v] = h;
+        path.pop_back();
+      }
+    }
+  }
+
+  PickleRef make(Kind k) {
+    PickleRef v = PickleValue::make(k);
+    if (isContainer(*v)) made_.push_back(v);
+    return v;
+  }
   [[noreturn]] void fail(size_t at, const std::string& msg) const {
     throw std::runtime_error(what_ + ": " + msg + " at offset " + std::to_string(at));
   }
@@ -182,7 +284,7 @@ class Unpickler {
     return v;
   }
   std::string bytes(uint64_t n) {
-    if (pos_ + n > d_.size()) fail(pos_, "truncated pickle");
+    if (n > d_.size() - pos_) fail(pos_, "truncated pickle");
     std::string s = d_.substr(pos_, n);
     pos_ += n;
     return s;
@@ -196,17 +298,17 @@ class Unpickler {
   }
   void push(PickleRef v) { stack_.push_back(std::move(v)); }
   void pushString(std::string s) {
-    auto r = PickleValue::make(Kind::String);
+    auto r = make(Kind::String);
     r->s = std::move(s);
     push(r);
   }
   void pushInt(int64_t v) {
-    auto r = PickleValue::make(Kind::Int);
+    auto r = make(Kind::Int);
     r->i = v;
     push(r);
   }
   void pushGlobal(const std::string& module, const std::string& name) {
-    auto r = PickleValue::make(Kind::Global);
+    auto r = make(Kind::Global);
     r->s = module + "." + name;
     push(r);
   }
@@ -259,7 +361,7 @@ class Unpickler {
     const auto& a = args->items;
     if (name == "collections.OrderedDict" || name == "builtins.dict") {
       if (!a.empty()) fail(at, name + " with constructor arguments is not supported");
-      return PickleValue::make(Kind::Dict);
+      return make(Kind::Dict);
     }
     if (name == "torch._utils._rebuild_tensor_v2" || name == "torch._utils._rebuild_tensor") {
       // (storage, storage_offset, size, stride, requires_grad, backward_hooks[, metadata])
@@ -269,21 +371,34 @@ class Unpickler {
       const auto stride = intTuple(a[3], at, "stride");
       if (size.size() != stride.size())
         fail(at, "tensor size " + shapeStr(size) + " and stride " + shapeStr(stride) + " differ in rank");
+      if (size.size() > kMaxRank) fail(at, "tensor of rank " + std::to_string(size.size()));
       const torch::Tensor& storage = a[0]->tensor;
-      int64_t last = offset, numel = 1;
+      bool empty = false;
       for (size_t k = 0; k < size.size(); ++k) {
         if (size[k] < 0 || stride[k] < 0) fail(at, "negative tensor size or stride");
-        numel *= size[k];
-        last += (size[k] - 1) * stride[k];
+        empty = empty || size[k] == 0;
       }
-      auto r = PickleValue::make(Kind::Tensor);
-      if (numel == 0) {
+      auto r = make(Kind::Tensor);
+      if (empty) {
         r->tensor = torch::empty(size, storage.options());
       } else {
-        if (offset < 0 || last >= storage.numel())
+        // numel and the last element read, overflow-checked: a view past its storage is refused.
+        int64_t last = offset, numel = 1;
+        bool overflow = offset < 0;
+        for (size_t k = 0; k < size.size() && !overflow; ++k) {
+          int64_t step = 0;
+          overflow = __builtin_mul_overflow(numel, size[k], &numel) ||
+                     __builtin_mul_overflow(size[k] - 1, stride[k], &step) ||
+                     __builtin_add_overflow(last, step, &last);
+        }
+        if (overflow || last >= storage.numel())
           fail(at, "tensor of size " + shapeStr(size) + ", stride " + shapeStr(stride) + " at offset " +
                        std::to_string(offset) + " reads past its storage of " +
                        std::to_string(storage.numel()) + " elements");
+        if (numel > storage.numel() && numel > kMaxRepeatedViewElements)
+          fail(at, "tensor of size " + shapeStr(size) + ", stride " + shapeStr(stride) + " repeats its storage of " +
+                       std::to_string(storage.numel()) + " elements into " + std::to_string(numel) +
+                       " (at most " + std::to_string(kMaxRepeatedViewElements) + " are copied)");
         const torch::Tensor view = storage.as_strided(size, stride, offset);
         // A contiguous view of a whole storage (the usual state-dict case) shares its memory, so a
         // 2.5 GB ViT-H file is not held twice; anything else becomes an owned contiguous copy.
@@ -298,7 +413,7 @@ class Unpickler {
       return a[0];
     }
     // Anything else (argparse.Namespace in training checkpoints, ...) stays an opaque object.
-    auto r = PickleValue::make(Kind::Object);
+    auto r = make(Kind::Object);
     r->s = name;
     r->items = a;
     return r;
@@ -311,9 +426,15 @@ class Unpickler {
   std::vector<PickleRef> stack_;
   std::vector<size_t> marks_;
   std::map<uint32_t, PickleRef> memo_;
+  std::vector<std::weak_ptr<PickleValue>> made_;  ///< every container, for checkGraph and teardown
+  bool checked_ = false;
 };
 
-void flatten(const PickleRef& d, const std::string& prefix, StateDict& out) {
+// A dict reached a second time (shared through the memo) is not flattened again: sharing nested
+// n levels deep would otherwise give 2^n keys.
+void flatten(const PickleRef& d, const std::string& prefix, StateDict& out,
+             std::unordered_set<const PickleValue*>& seen) {
+  seen.insert(d.get());
   for (const auto& [k, v] : d->dict) {
     std::string key;
     if (k->kind == Kind::String) key = k->s;
@@ -321,7 +442,7 @@ void flatten(const PickleRef& d, const std::string& prefix, StateDict& out) {
     else continue;
     key = prefix + key;
     if (v->kind == Kind::Tensor) out.add(key, v->tensor);
-    else if (v->kind == Kind::Dict) flatten(v, key + ".", out);
+    else if (v->kind == Kind::Dict && !seen.count(v.get())) flatten(v, key + ".", out, seen);
     else out.ignored.push_back(key);
   }
 }
@@ -357,8 +478,171 @@ const torch::Tensor& StateDict::at(const std::string& key) const {
   return it->second;
 }
 
+namespace {
+
+uint64_t le(const std::string& b, size_t at, size_t n) {
+  uint64_t v = 0;
+  for (size_t k = 0; k < n; ++k) v |= uint64_t(static_cast<uint8_t>(b[at + k])) << (8 * k);
+  return v;
+}
+
+uint32_t crc32(const std::string& b) {
+  uint32_t c = 0xffffffffu;
+  for (const char ch : b) {
+    c ^= static_cast<uint8_t>(ch);
+    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
+  }
+  return ~c;
+}
+
+bool equalsIgnoringCase(const std::string& a, const std::string& b) {
+  if (a.size() != b.size()) return false;
+  for (size_t k = 0; k < a.size(); ++k)
+    if (std::tolower(static_cast<unsigned char>(a[k])) != std::tolower(static_cast<unsigned char>(b[k])))
+      return false;
+  return true;
+}
+
+// PyTorchStreamReader (miniz) allocates a record's stated uncompressed size before it reads the
+// record, and miniz checks that size against the file only for stored records without zip64
+// fields. So the central directory is walked here first, locating it as miniz does: every record
+// must be stored (torch.save never compresses), unencrypted and inside the file. The reader's
+// constructor leaks miniz's state when it throws after opening the zip (LibTorch 1.13), so what it
+// checks there is checked here first: a first record inside a folder and a readable "version"
+// record (as miniz looks names up: ignoring case) of a supported format version.
+void checkZipRecords(const std::string& path, const std::string& what) {
+  auto bad = [&](const std::string& msg) {
+    return std::runtime_error(what + ": not a readable PyTorch zip archive (" + msg + ")");
+  };
+  std::ifstream f(path, std::ios::binary | std::ios::ate);
+  if (!f) throw std::runtime_error(what + ": cannot open");
+  const uint64_t size = static_cast<uint64_t>(f.tellg());
+  auto readAt = [&](uint64_t at, uint64_t n) {
+    if (at > size || n > size - at) throw bad("central directory past the end of the file");
+    std::string b(n, '\0');
+    f.seekg(static_cast<std::streamoff>(at));
+    f.read(b.data(), static_cast<std::streamsize>(n));
+    if (!f) throw bad("read error");
+    return b;
+  };
+  constexpr uint64_t kEocd = 22, kLocator = 20, kEocd64 = 56, kEntry = 46, kLocal = 30;
+  if (size < kEocd) throw bad("too short");
+  const uint64_t tail_size = std::min<uint64_t>(size, 0xffff + kEocd);
+  const std::string tail = readAt(size - tail_size, tail_size);
+  size_t e = tail_size - kEocd + 1;  // the last end-of-central-directory signature
+  while (e-- > 0 && le(tail, e, 4) != 0x06054b50) {
+  }
+  if (e == static_cast<size_t>(-1)) throw bad("no end of central directory");
+  const uint64_t eocd_at = size - tail_size + e;
+  uint64_t entries = le(tail, e + 10, 2), cd_size = le(tail, e + 12, 4), cd_at = le(tail, e + 16, 4);
+  if (eocd_at >= kLocator + kEocd64) {
+    const std::string loc = readAt(eocd_at - kLocator, kLocator);
+    if (le(loc, 0, 4) == 0x07064b50) {
+      const uint64_t at64 = le(loc, 8, 8);
+      if (at64 <= size && size - at64 >= kEocd64) {
+        const std::string e64 = readAt(at64, kEocd64);
+        if (le(e64, 0, 4) == 0x06064b50)
+          entries = le(e64, 32, 8), cd_size = le(e64, 40, 8), cd_at = le(e64, 48, 8);
+      }
+    }
+  }
+  if (cd_size / kEntry < entries) throw bad("central directory too small for its entries");
+  const std::string cd = readAt(cd_at, cd_size);
+  if (entries == 0) throw bad("no records");
+  struct Record {
+    std::string name;
+    uint64_t size, local_at;
+    uint32_t crc;
+  };
+  std::vector<Record> records;
+  size_t p = 0;
+  for (uint64_t i = 0; i < entries; ++i) {
+    if (cd_size - p < kEntry || le(cd, p, 4) != 0x02014b50) throw bad("corrupt central directory");
+    const uint64_t method = le(cd, p + 10, 2), name_len = le(cd, p + 28, 2),
+                   extra_len = le(cd, p + 30, 2), comment_len = le(cd, p + 32, 2);
+    uint64_t comp = le(cd, p + 20, 4), uncomp = le(cd, p + 24, 4), local_at = le(cd, p + 42, 4);
+    if (cd_size - p - kEntry < name_len + extra_len + comment_len) throw bad("corrupt central directory");
+    const std::string name = cd.substr(p + kEntry, name_len);
+    // zip64: the saturated fields follow in the extra field 0x0001, in this order.
+    const bool need64 = uncomp == 0xffffffff || comp == 0xffffffff || local_at == 0xffffffff;
+    for (size_t x = p + kEntry + name_len, x_end = x + extra_len; need64 && x + 4 <= x_end;) {
+      const uint64_t id = le(cd, x, 2), n = le(cd, x + 2, 2);
+      if (n > x_end - x - 4) break;
+      if (id == 0x0001) {
+        size_t y = x + 4;
+        for (uint64_t* v : {&uncomp, &comp, &local_at}) {
+          if (*v != 0xffffffff) continue;
+          if (y + 8 > x + 4 + n) throw bad("record '" + name + "': truncated zip64 field");
+          *v = le(cd, y, 8);
+          y += 8;
+        }
+        break;
+      }
+      x += 4 + n;
+    }
+    if (method != 0)
+      throw bad("record '" + name + "' is compressed (method " + std::to_string(method) +
+                "); torch.save stores records uncompressed");
+    if (le(cd, p + 8, 2) & 0x61) throw bad("record '" + name + "' is encrypted or a patch");
+    if (comp != uncomp || local_at > size || size - local_at < kLocal || uncomp > size - local_at - kLocal)
+      throw bad("record '" + name + "' of " + std::to_string(uncomp) + " bytes at offset " +
+                std::to_string(local_at) + " does not fit in the file of " + std::to_string(size) + " bytes");
+    records.push_back({name, uncomp, local_at, static_cast<uint32_t>(le(cd, p + 16, 4))});
+    p += kEntry + name_len + extra_len + comment_len;
+  }
+  const size_t slash = records.front().name.find('/');
+  if (slash == std::string::npos)
+    throw bad("record '" + records.front().name + "' is not in a folder");
+  const std::string prefix = records.front().name.substr(0, slash + 1);
+  bool has_version = false;
+  for (const char* v : {".data/version", "version"}) {
+    for (const Record& r : records) {
+      if (!equalsIgnoringCase(r.name, prefix + v)) continue;
+      has_version = true;
+      const std::string local = readAt(r.local_at, kLocal);
+      const uint64_t data_at = r.local_at + kLocal + le(local, 26, 2) + le(local, 28, 2);
+      if (le(local, 0, 4) != 0x04034b50 || data_at > size || r.size > size - data_at)
+        throw bad("record '" + r.name + "': corrupt local header");
+      const std::string text = readAt(data_at, r.size);
+      size_t k = 0;
+      while (k < text.size() && std::isspace(static_cast<unsigned char>(text[k]))) ++k;
+      uint64_t version = 0;
+      const size_t digits = k;
+      for (; k < text.size() && std::isdigit(static_cast<unsigned char>(text[k])) && version <= 1000; ++k)
+        version = version * 10 + static_cast<uint64_t>(text[k] - '0');
+      if (crc32(text) != r.crc) throw bad("record '" + r.name + "': CRC mismatch");
+      if (k == digits || version < caffe2::serialize::kMinSupportedFileFormatVersion ||
+          version > caffe2::serialize::kMaxSupportedFileFormatVersion)
+        throw bad("record '" + r.name + "' does not hold a supported format version");
+    }
+    if (has_version) break;  // the reader reads .data/version when there is one
+  }
+  if (!has_version) throw bad("no record '" + prefix + "version'");
+}
+
+PickleRef readCheckpointTreeChecked(const std::string& path, const std::string& what);
+
+}  // namespace
+
 PickleRef readCheckpointTree(const std::string& path) {
   const std::string what = "checkpoint '" + path + "'";
+  // caffe2 and miniz report a corrupt record as c10::Error (not a std::runtime_error).
+  try {
+    return readCheckpointTreeChecked(path, what);
+  } catch (const std::runtime_error&) {
+    throw;
+  } catch (const std::invalid_argument&) {
+    throw;
+  } catch (const std::exception& e) {
+    std::string msg = e.what();
+    throw std::runtime_error(what + ": " + msg.substr(0, msg.find('\n')));
+  }
+}
+
+namespace {
+
+PickleRef readCheckpointTreeChecked(const std::string& path, const std::string& what) {
+  checkZipRecords(path, what);
   std::unique_ptr<caffe2::serialize::PyTorchStreamReader> reader;
   try {
     reader = std::make_unique<caffe2::serialize::PyTorchStreamReader>(path);
@@ -409,12 +693,15 @@ PickleRef readCheckpointTree(const std::string& path) {
   return unpickle(pkl, load, what + " data.pkl");
 }
 
+}  // namespace
+
 StateDict readStateDict(const std::string& path) {
   const PickleRef root = readCheckpointTree(path);
   if (root->kind != Kind::Dict)
     throw std::runtime_error("checkpoint '" + path + "': data.pkl does not hold a dict (a whole pickled module?)");
   StateDict sd;
-  flatten(root, "", sd);
+  std::unordered_set<const PickleValue*> seen;
+  flatten(root, "", sd, seen);
   return sd;
 }
 

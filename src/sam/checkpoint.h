@@ -42,7 +42,10 @@ struct PickleValue {
 using PersistentLoader = std::function<PickleRef(const PickleRef& pid)>;
 
 /// Unpickles `data` (what names the source in errors). Unknown opcodes throw naming the opcode
-/// and its byte offset; REDUCE of an unknown callable throws naming it.
+/// and its byte offset; REDUCE of an unknown callable gives an Object naming it. A pickle whose
+/// objects contain themselves or nest more than 200 deep is refused, as are tensor views past
+/// their storage (sizes, strides and offsets overflow-checked) and views that repeat a storage's
+/// elements into more than 2^24 of them. Errors are std::runtime_error.
 PickleRef unpickle(const std::string& data, const PersistentLoader& persistent_load,
                    const std::string& what);
 
@@ -60,7 +63,9 @@ struct StateDict {
 
 /// Reads data.pkl of a torch.save archive with its storages materialised: tensors are contiguous
 /// in the stored dtype (a tensor covering its whole storage uses it, other views are copied).
-/// Throws naming the file on any problem.
+/// The zip's central directory is checked before PyTorchStreamReader opens it: every record must be
+/// stored uncompressed (as torch.save writes them) and lie inside the file. Throws
+/// std::runtime_error naming the file on any problem.
 PickleRef readCheckpointTree(const std::string& path);
 
 /// Reads a state dict: the top-level dict's tensors; nested dicts are flattened with "." (so a

@@ -214,6 +214,137 @@ TEST(SamCheckpoint, RejectsViewPastStorageAndNonArchives) {
   EXPECT_THROW(readStateDict(tmp.file("text.pth")), std::runtime_error);
 }
 
+// Inputs found while fuzzing the reader (docs/fuzzing.md: checkpoint_fuzz, pickle_fuzz).
+
+namespace {
+
+// Expects a std::runtime_error whose message holds every string of `parts`.
+template <class F>
+void expectRuntimeError(F&& f, const std::vector<std::string>& parts) {
+  try {
+    f();
+    ADD_FAILURE() << "no error";
+  } catch (const std::runtime_error& e) {
+    for (const auto& p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+
+TEST(SamCheckpoint, FuzzRecursiveAndDeeplyNestedPicklesAreRefused) {
+  // A dict set into itself through the memo: flattening it recursed forever, the cycle leaked.
+  PickleWriter self;
+  self.proto(2).op(op::EMPTY_DICT).binput(0).str("self").binget(0).op(op::SETITEM).op(op::STOP);
+  expectRuntimeError([&] { unpickle(self.bytes(), nullptr, "crafted"); }, {"crafted", "contains itself"});
+  // 100000 nested one-tuples: destroying them recursed 100000 deep.
+  PickleWriter deep;
+  deep.proto(2).none().raw(std::string(100000, static_cast<char>(op::TUPLE1))).op(op::STOP);
+  expectRuntimeError([&] { unpickle(deep.bytes(), nullptr, "crafted"); }, {"crafted", "nested more than"});
+  // A dict shared 40 levels deep, twice per level: 2^40 keys when flattened as a tree.
+  TmpDir tmp;
+  PickleWriter shared;
+  shared.proto(2).op(op::EMPTY_DICT).str("w").tensorRef("FloatStorage", "0", 1, 0, {1}, {1}).op(op::SETITEM);
+  for (int level = 0; level < 40; ++level) {
+    shared.binput(0).op(op::EMPTY_DICT).op(op::MARK).str("a").binget(0).str("b").binget(0);
+    shared.op(op::SETITEMS);  // {"a": d, "b": d}, d from the memo
+  }
+  shared.op(op::STOP);
+  writeFile(tmp.file("shared.pth"), writeArchiveBytes(shared.bytes(), {{"0", tensorBytes(torch::ones({1}))}}));
+  const StateDict sd = readStateDict(tmp.file("shared.pth"));
+  EXPECT_LE(sd.size() + sd.ignored.size(), 100u);
+}
+
+TEST(SamCheckpoint, FuzzHugeLengthsSizesAndRepeatsAreRefused) {
+  // BINUNICODE8 of 2^64 - 1 bytes: the length check wrapped around.
+  PickleWriter len;
+  len.proto(4).op(0x8d).raw(std::string(8, '\xff')).op(op::STOP);
+  expectRuntimeError([&] { unpickle(len.bytes(), nullptr, "crafted"); }, {"crafted", "truncated"});
+  TmpDir tmp;
+  const std::map<std::string, std::string> storage = {{"0", tensorBytes(torch::zeros({6}))}};
+  // Sizes whose product overflows int64 (UB before): refused as past the storage.
+  PickleWriter big;
+  big.proto(2).emptyOrderedDict().str("x");
+  big.tensorRef("FloatStorage", "0", 6, 0, {int64_t(1) << 40, int64_t(1) << 40}, {0, 0}).op(op::SETITEM).op(op::STOP);
+  writeFile(tmp.file("big.pth"), writeArchiveBytes(big.bytes(), storage));
+  expectRuntimeError([&] { readStateDict(tmp.file("big.pth")); }, {"big.pth", "reads past"});
+  // Stride 0 over 2^30 elements of a 6-element storage: a 4 GiB copy from a tiny file.
+  PickleWriter rep;
+  rep.proto(2).emptyOrderedDict().str("x");
+  rep.tensorRef("FloatStorage", "0", 6, 0, {int64_t(1) << 30}, {0}).op(op::SETITEM).op(op::STOP);
+  writeFile(tmp.file("rep.pth"), writeArchiveBytes(rep.bytes(), storage));
+  expectRuntimeError([&] { readStateDict(tmp.file("rep.pth")); }, {"rep.pth", "repeats its storage"});
+  // A small repeat (an expanded tensor saved by Python) is still read.
+  PickleWriter small;
+  small.proto(2).emptyOrderedDict().str("x");
+  small.tensorRef("FloatStorage", "0", 6, 0, {3, 4}, {1, 0}).op(op::SETITEM).op(op::STOP);
+  writeFile(tmp.file("small.pth"), writeArchiveBytes(small.bytes(), storage));
+  EXPECT_EQ(readStateDict(tmp.file("small.pth")).at("x").sizes(), (std::vector<int64_t>{3, 4}));
+}
+
+TEST(SamCheckpoint, FuzzZipRecordsMustBeStoredInsideTheFile) {
+  TmpDir tmp;
+  PickleWriter p;
+  p.proto(2).emptyOrderedDict().str("x").tensorRef("FloatStorage", "0", 2, 0, {2}, {1}).op(op::SETITEM).op(op::STOP);
+  const std::string good = writeArchiveBytes(p.bytes(), {{"0", tensorBytes(torch::ones({2}))}});
+  const size_t cd = good.find("PK\x01\x02");  // first central directory entry: data.pkl
+  ASSERT_NE(cd, std::string::npos);
+  auto patched = [&](size_t at, const std::string& bytes) {
+    std::string b = good;
+    b.replace(cd + at, bytes.size(), bytes);
+    return b;
+  };
+  // Deflated with a stated size of 4 GiB: PyTorchStreamReader allocated the stated size first.
+  std::string huge = patched(10, std::string("\x08\x00", 2));
+  huge.replace(cd + 24, 4, std::string("\x00\xff\xff\xff", 4));
+  writeFile(tmp.file("deflate.pth"), huge);
+  expectRuntimeError([&] { readStateDict(tmp.file("deflate.pth")); }, {"deflate.pth", "compressed"});
+  // Stored, but larger than the file.
+  writeFile(tmp.file("long.pth"), patched(20, std::string("\x00\x00\x00\x7f\x00\x00\x00\x7f", 8)));
+  expectRuntimeError([&] { readStateDict(tmp.file("long.pth")); }, {"long.pth", "does not fit"});
+  // A broken local header of data.pkl: miniz's error (a c10::Error, not a std::runtime_error)
+  // escaped getRecord without the file name.
+  std::string local = good;
+  ASSERT_EQ(local.compare(0, 4, "PK\x03\x04"), 0);
+  local[2] = 'X';
+  writeFile(tmp.file("local.pth"), local);
+  expectRuntimeError([&] { readStateDict(tmp.file("local.pth")); }, {"local.pth"});
+  // What PyTorchStreamReader's constructor checks after opening the zip (it leaked miniz's state
+  // when it threw): the first record inside a folder, a "version" record.
+  const size_t name_at = cd + 46;
+  ASSERT_EQ(good.compare(name_at, 8, "archive/"), 0);
+  writeFile(tmp.file("flat.pth"), patched(46 + 7, "_"));
+  expectRuntimeError([&] { readStateDict(tmp.file("flat.pth")); }, {"flat.pth", "not in a folder"});
+  std::string unversioned = good;
+  const size_t version_name = unversioned.rfind("archive/version");
+  ASSERT_NE(version_name, std::string::npos);
+  unversioned[version_name + 14] = 'X';  // in the central directory only
+  writeFile(tmp.file("unversioned.pth"), unversioned);
+  expectRuntimeError([&] { readStateDict(tmp.file("unversioned.pth")); }, {"unversioned.pth", "version"});
+  writeFile(tmp.file("good.pth"), good);
+  EXPECT_EQ(readStateDict(tmp.file("good.pth")).size(), 1u);
+}
+
+TEST(SamCheckpoint, ReadsTorchSaveFilesOfTheFuzzSeeds) {
+  // Written by Python's torch.save (fuzz/make_python_seeds.py): a module's state dict, a training
+  // checkpoint, protocol 4 with views, a parameter and every storage type.
+  const std::string dir = std::string(CRACKSCAN_TEST_SOURCE_DIR) + "/fuzz/seeds/checkpoint_fuzz/";
+  const StateDict net = readStateDict(dir + "python-state-dict.pth");
+  EXPECT_EQ(net.keys, (std::vector<std::string>{"0.weight", "0.bias", "1.weight", "1.bias", "1.running_mean",
+                                                "1.running_var", "1.num_batches_tracked", "2.weight", "2.bias"}));
+  EXPECT_EQ(net.at("0.weight").sizes(), (std::vector<int64_t>{2, 2, 2, 2}));
+  // Its argparse.Namespace is pickled with NEWOBJ, which was refused ("unsupported pickle opcode 0x81").
+  const StateDict train = readStateDict(dir + "python-training-checkpoint.pth");
+  EXPECT_TRUE(train.has("model.1.running_var"));
+  EXPECT_TRUE(train.has("optimizer.state.0.exp_avg"));
+  const StateDict views = readStateDict(dir + "python-views-protocol4.pth");
+  EXPECT_TRUE(views.at("t").equal(torch::arange(12, torch::kFloat32).view({3, 4}).t()));
+  EXPECT_TRUE(views.at("tail").equal(torch::tensor({2.f, 5.f, 8.f, 11.f})));
+  EXPECT_EQ(views.at("p").scalar_type(), torch::kFloat64);
+  EXPECT_EQ(views.at("bf").scalar_type(), torch::kBFloat16);
+  EXPECT_EQ(views.at("e").sizes(), (std::vector<int64_t>{0, 4}));
+  EXPECT_EQ(views.at("s").item<int64_t>(), 5);
+}
+
 // ---------------------------------------------------------------- model + weights
 
 TEST(SamModel, OfficialKeyLayoutVitB) {

@@ -1,5 +1,7 @@
 #include "seg/model_io.h"
 
+#include <climits>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -39,15 +41,34 @@ SegModelConfig configFromJson(const nlohmann::json& j) {
       throw std::runtime_error(std::string("model config: key '") + key + "': " + e.what());
     }
   };
+  // nlohmann converts a float or an out-of-range integer to int with a plain cast (UB for 1e20).
+  auto toInt = [](const nlohmann::json& v, const std::string& key) {
+    if (!v.is_number_integer())
+      throw std::runtime_error("model config: key '" + key + "': not an integer: " + v.dump());
+    if (v.is_number_unsigned() ? v.get<uint64_t>() > uint64_t(INT_MAX)
+                               : v.get<int64_t>() < INT_MIN || v.get<int64_t>() > INT_MAX)
+      throw std::runtime_error("model config: key '" + key + "': " + v.dump() + " does not fit an int");
+    return v.get<int>();
+  };
+  auto getInt = [&](const char* key, int& v) {
+    if (j.contains(key)) v = toInt(j.at(key), key);
+  };
   get("backbone", c.backbone);
-  get("width", c.width);
-  get("output_stride", c.output_stride);
-  get("aspp_channels", c.aspp_channels);
-  get("aspp_rates", c.aspp_rates);
+  getInt("width", c.width);
+  getInt("output_stride", c.output_stride);
+  getInt("aspp_channels", c.aspp_channels);
+  if (j.contains("aspp_rates")) {
+    const auto& r = j.at("aspp_rates");
+    if (!r.is_array()) throw std::runtime_error("model config: key 'aspp_rates': not an array: " + r.dump());
+    c.aspp_rates.clear();
+    for (const auto& x : r) c.aspp_rates.push_back(toInt(x, "aspp_rates"));
+  }
   get("aspp_pooling", c.aspp_pooling);
-  get("low_level_channels", c.low_level_channels);
-  get("decoder_channels", c.decoder_channels);
+  getInt("low_level_channels", c.low_level_channels);
+  getInt("decoder_channels", c.decoder_channels);
   get("dropout", c.dropout);
+  if (!std::isfinite(c.dropout))  // NaN passes SegModelConfig::check
+    throw std::runtime_error("model config: key 'dropout' is not finite");
   c.check();
   return c;
 }
@@ -131,39 +152,84 @@ void loadWeightsChecked(torch::nn::Module& net, torch::serialize::InputArchive& 
                                "' not in the model; architecture mismatch (check the model JSON)");
 }
 
-LoadedModel loadModel(const std::string& weights_path) {
-  if (!std::filesystem::exists(weights_path))
-    throw std::runtime_error("model: no weights file '" + weights_path + "'");
-  const std::string meta_path = metaPathFor(weights_path);
+ModelDescription readModelDescription(const std::string& meta_path) {
   std::ifstream in(meta_path);
-  if (!in) throw std::runtime_error("model: no description '" + meta_path + "' beside the weights");
-  LoadedModel m;
+  if (!in) throw std::runtime_error("model: no description '" + meta_path + "'");
+  ModelDescription m;
   try {
     in >> m.meta;
   } catch (const std::exception& e) {
     throw std::runtime_error("model: cannot parse '" + meta_path + "': " + e.what());
   }
-  if (!m.meta.contains("model"))
-    throw std::runtime_error("model: '" + meta_path + "' has no 'model' section");
-  const SegModelConfig cfg = configFromJson(m.meta.at("model"));
+  if (!m.meta.is_object()) throw std::runtime_error("model: '" + meta_path + "' is not a JSON object");
+  if (!m.meta.contains("model") || !m.meta.at("model").is_object())
+    throw std::runtime_error("model: '" + meta_path + "' has no 'model' object");
+  try {
+    m.config = configFromJson(m.meta.at("model"));
+    const SegModelConfig& c = m.config;
+    // Beyond these the network alone would take gigabytes (the paper's ResNet-101: width 64,
+    // 256/48/256 channels, rates 6/12/18).
+    if (c.width > 256) throw std::invalid_argument("width " + std::to_string(c.width) + " > 256");
+    for (const int ch : {c.aspp_channels, c.low_level_channels, c.decoder_channels})
+      if (ch > 2048) throw std::invalid_argument("a channel count of " + std::to_string(ch) + " > 2048");
+    if (c.aspp_rates.size() > 16) throw std::invalid_argument("more than 16 aspp_rates");
+    for (const int r : c.aspp_rates)
+      if (r > 1024) throw std::invalid_argument("aspp_rate " + std::to_string(r) + " > 1024");
+  } catch (const std::exception& e) {
+    throw std::runtime_error("model: '" + meta_path + "' field 'model': " + e.what());
+  }
   if (m.meta.contains("input")) {
     try {
       const auto& in_j = m.meta.at("input");
+      if (!in_j.is_object()) throw std::invalid_argument("not an object");
+      auto num = [](const nlohmann::json& v, const char* name) {
+        if (!v.is_number() || !(std::fabs(v.get<double>()) < 1e30))  // fits a float
+          throw std::invalid_argument(std::string(name) + ": not a number of float range: " + v.dump());
+        return v.get<float>();
+      };
       for (int c = 0; c < 3; ++c) {
-        if (in_j.contains("mean")) m.norm.mean[c] = in_j.at("mean").at(c).get<float>();
-        if (in_j.contains("std")) m.norm.std[c] = in_j.at("std").at(c).get<float>();
+        if (in_j.contains("mean")) m.norm.mean[c] = num(in_j.at("mean").at(c), "mean");
+        if (in_j.contains("std")) m.norm.std[c] = num(in_j.at("std").at(c), "std");
       }
       if (in_j.contains("clahe")) {
-        m.norm.clahe_clip = in_j.at("clahe").at("clip").get<float>();
-        m.norm.clahe_tile_px = in_j.at("clahe").at("tile_px").get<int>();
+        m.norm.clahe_clip = num(in_j.at("clahe").at("clip"), "Normalization.clahe_clip");
+        const auto& tile = in_j.at("clahe").at("tile_px");
+        if (!tile.is_number_integer() || tile.get<int64_t>() < 8 || tile.get<int64_t>() > 65536)
+          throw std::invalid_argument("Normalization.clahe_tile_px must be an integer in [8, 65536], got " +
+                                      tile.dump());
+        m.norm.clahe_tile_px = tile.get<int>();
       }
       m.norm.check();
     } catch (const std::exception& e) {
       throw std::runtime_error("model: '" + meta_path + "' field 'input': " + e.what());
     }
   }
-  if (m.meta.contains("threshold")) m.threshold = m.meta.at("threshold").get<float>();
-  m.net = DeepLabV3Plus(cfg);
+  if (m.meta.contains("threshold")) {
+    const auto& t = m.meta.at("threshold");
+    if (!t.is_number() || !(t.get<double>() >= 0.0 && t.get<double>() <= 1.0))
+      throw std::runtime_error("model: '" + meta_path + "' field 'threshold': not a number in [0, 1]: " +
+                               t.dump());
+    m.threshold = t.get<float>();
+  }
+  return m;
+}
+
+LoadedModel loadModel(const std::string& weights_path) {
+  if (!std::filesystem::exists(weights_path))
+    throw std::runtime_error("model: no weights file '" + weights_path + "'");
+  const std::string meta_path = metaPathFor(weights_path);
+  if (!std::filesystem::exists(meta_path))
+    throw std::runtime_error("model: no description '" + meta_path + "' beside the weights");
+  ModelDescription d = readModelDescription(meta_path);
+  LoadedModel m;
+  m.norm = d.norm;
+  m.threshold = d.threshold;
+  m.meta = std::move(d.meta);
+  try {
+    m.net = DeepLabV3Plus(d.config);
+  } catch (const std::exception& e) {
+    throw std::runtime_error("model: cannot build the network '" + meta_path + "' describes: " + e.what());
+  }
   torch::serialize::InputArchive a;
   try {
     a.load_from(weights_path);

@@ -19,8 +19,25 @@ struct LoadedModel {
 };
 
 nlohmann::json configToJson(const SegModelConfig& c);
-/// Missing keys keep their defaults; throws naming a key with the wrong type.
+/// Missing keys keep their defaults; throws std::runtime_error naming a key with the wrong type
+/// (integer fields must be JSON integers that fit an int), std::invalid_argument from
+/// SegModelConfig::check.
 SegModelConfig configFromJson(const nlohmann::json& j);
+
+/// What "<name>.json" says: the network to build, its input normalisation, its threshold.
+struct ModelDescription {
+  SegModelConfig config;
+  Normalization norm;
+  float threshold = 0.5f;  ///< on the crack probability
+  nlohmann::json meta;     ///< the whole JSON
+};
+
+/// Reads and checks a model description (the JSON beside the weights) without building the
+/// network: an object with a "model" object (SegModelConfig::check, and sizes no trained model
+/// exceeds: width <= 256, channels <= 2048, at most 16 ASPP rates each <= 1024), an optional "input"
+/// object (Normalization::check) and "threshold" (a number in [0, 1]). Throws std::runtime_error
+/// naming the file and the field.
+ModelDescription readModelDescription(const std::string& meta_path);
 
 /// "<x>.pt" -> "<x>.json".
 std::string metaPathFor(const std::string& weights_path);

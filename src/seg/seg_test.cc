@@ -476,6 +476,39 @@ TEST(SegModelIo, InputClaheRoundTripAndBadValueNamesField) {
   fs::remove_all(d);
 }
 
+TEST(SegModelIo, FuzzDescriptionsAreRefusedNamingTheFileAndField) {
+  // Inputs found while fuzzing the model description (docs/fuzzing.md: model_json_fuzz).
+  const fs::path d = tempDir("io_fuzz");
+  const std::string path = (d / "m.json").string();
+  auto expectRefused = [&](const std::string& text, const std::string& field) {
+    std::ofstream(path) << text;
+    try {
+      readModelDescription(path);
+      ADD_FAILURE() << "accepted: " << text;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("m.json"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  };
+  expectRefused("[1, 2]", "not a JSON object");  // not an object: contains() was false, defaults used
+  expectRefused(R"({"model": 3})", "'model'");
+  expectRefused(R"({"model": {"width": 1e20}})", "width");  // float to int: UB in nlohmann's cast
+  expectRefused(R"({"model": {"aspp_rates": [6, 12.5]}})", "aspp_rates");
+  expectRefused(R"({"model": {"decoder_channels": 4294967296}})", "decoder_channels");
+  expectRefused(R"({"model": {"width": 100000}})", "width");  // a network of terabytes
+  expectRefused(R"({"model": {"backbone": "vgg"}})", "backbone");  // bare std::invalid_argument before
+  expectRefused(R"({"model": {}, "threshold": "high"})", "threshold");  // nlohmann type_error before
+  expectRefused(R"({"model": {}, "threshold": 2})", "threshold");
+  expectRefused(R"({"model": {}, "input": [0.5]})", "'input'");
+  expectRefused(R"({"model": {}, "input": {"mean": [1e39, 0, 0]}})", "mean");
+  expectRefused(R"({"model": {}, "input": {"clahe": {"clip": 1, "tile_px": 1e10}}})", "tile_px");
+  std::ofstream(path) << R"({"model": {"backbone": "mobilenet_v3_large"}, "threshold": 0.25})";
+  const ModelDescription m = readModelDescription(path);
+  EXPECT_EQ(m.config.backbone, "mobilenet_v3_large");
+  EXPECT_FLOAT_EQ(m.threshold, 0.25f);
+  fs::remove_all(d);
+}
+
 TEST(SegModelIo, ShippedDefaultModelLoadsAndPredicts) {
   // The model that predict and the pipeline load by default (models/crackseg-default.{pt,json}).
   const std::string path = std::string(CRACKSCAN_TEST_SOURCE_DIR) + "/models/crackseg-default.pt";
