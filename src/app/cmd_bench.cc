@@ -91,7 +91,7 @@ void addPipelineBench(CLI::App* bench_cmd) {
   cmd->callback([a] {
     bench::PipelineBenchOptions o;
     o.binaries = a->binaries.empty() ? std::vector<std::string>{selfExe()} : a->binaries;
-    for (auto& b : o.binaries) b = std::filesystem::absolute(b).string();
+    for (auto& b : o.binaries) b = std::filesystem::absolute(b).lexically_normal().string();
     o.labels = a->labels;
     o.run_args = {"--recording", a->recording, "--calib", a->calib};
     if (!a->config.empty()) o.run_args.insert(o.run_args.end(), {"--config", a->config});

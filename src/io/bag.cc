@@ -362,6 +362,7 @@ class BagStructureCheck {
       const std::uint64_t data_pos = record(pos, size_, &fields, &data_len);
       const int code = op(fields, pos);
       if (code == 0x05) chunk(pos, fields, data_pos, data_len);
+      if (code == 0x04) indexData(pos, fields, data_pos, data_len);
       if (code == 0x06) chunk_refs.emplace_back(u64(fields, "chunk_pos", pos), pos);
       pos = data_pos + data_len;
     }
@@ -432,8 +433,39 @@ class BagStructureCheck {
     std::memcpy(&v, it->second.data(), 8);
     return v;
   }
+  std::uint32_t u32(const std::map<std::string, std::string>& fields, const char* name, std::uint64_t at) const {
+    const auto it = fields.find(name);
+    if (it == fields.end() || it->second.size() != 4)
+      throw corrupt(at, std::string("record without a 4-byte '") + name + "' field");
+    std::uint32_t v = 0;
+    std::memcpy(&v, it->second.data(), 4);
+    return v;
+  }
+  /// An index data record (op 0x04) lists the messages of the chunk before it by their offset in
+  /// the chunk's uncompressed data; librosbag reads a record header at each offset without a bound
+  /// check. In an uncompressed chunk each offset must be the start of a message record; in a
+  /// compressed one (not decompressed here) it must at least leave room for a record header.
+  void indexData(std::uint64_t pos, const std::map<std::string, std::string>& fields, std::uint64_t data_pos,
+                 std::uint32_t data_len) {
+    if (!have_chunk_) throw corrupt(pos, "index data before any chunk");
+    if (u32(fields, "ver", pos) != 1) throw corrupt(pos, "index data version is not 1");
+    const std::uint32_t count = u32(fields, "count", pos);
+    if (static_cast<std::uint64_t>(count) * 12 != data_len)
+      throw corrupt(pos, "index data of " + std::to_string(count) + " entries in " + std::to_string(data_len) + " bytes");
+    const std::string entries = readAt(data_pos, data_len);
+    for (std::uint32_t k = 0; k < count; ++k) {
+      std::uint32_t offset = 0;
+      std::memcpy(&offset, entries.data() + 12 * k + 8, 4);
+      const bool ok = chunk_compressed_ ? static_cast<std::uint64_t>(offset) + 8 <= chunk_size_
+                                        : chunk_messages_.count(offset) > 0;
+      if (!ok)
+        throw corrupt(pos, "index entry " + std::to_string(k) + " points at byte " + std::to_string(offset) +
+                               " of its chunk, which is not the start of a message record");
+    }
+  }
   /// A chunk: librosbag allocates its stated uncompressed size; an uncompressed chunk's message
-  /// and connection records are walked like the top level.
+  /// and connection records are walked like the top level (and the message starts kept for the
+  /// index data that follows).
   void chunk(std::uint64_t pos, const std::map<std::string, std::string>& fields, std::uint64_t data_pos,
              std::uint32_t data_len) {
     const auto c = fields.find("compression");
@@ -444,7 +476,11 @@ class BagStructureCheck {
     std::memcpy(&size, sz->second.data(), 4);
     constexpr std::uint32_t kMaxChunk = 1u << 30;  // rosbag writes 768 KiB chunks
     if (size > kMaxChunk) throw corrupt(pos, "chunk of " + std::to_string(size) + " bytes (more than 1 GiB)");
-    if (c->second != "none") return;
+    have_chunk_ = true;
+    chunk_size_ = size;
+    chunk_compressed_ = c->second != "none";
+    chunk_messages_.clear();
+    if (chunk_compressed_) return;
     if (size != data_len)
       throw corrupt(pos, "uncompressed chunk states " + std::to_string(size) + " bytes but holds " +
                              std::to_string(data_len));
@@ -453,7 +489,7 @@ class BagStructureCheck {
     const std::uint64_t end = data_pos + data_len;
     for (std::uint64_t p = data_pos; p < end;) {
       const std::uint64_t d = record(p, end, &inner, &inner_len);
-      op(inner, p);
+      if (op(inner, p) == 0x02) chunk_messages_.insert(static_cast<std::uint32_t>(p - data_pos));
       p = d + inner_len;
     }
   }
@@ -461,6 +497,9 @@ class BagStructureCheck {
   std::string path_;
   std::ifstream f_;
   std::uint64_t size_ = 0;
+  bool have_chunk_ = false, chunk_compressed_ = false;  ///< the last chunk read
+  std::uint32_t chunk_size_ = 0;                        ///< its uncompressed size
+  std::set<std::uint32_t> chunk_messages_;              ///< its message records' offsets (uncompressed)
 };
 
 }  // namespace

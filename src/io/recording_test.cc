@@ -342,6 +342,44 @@ TEST(Bag, CorruptRecordLengthsAreRefusedBeforeLibrosbag) {
   expectCorrupt("beyond.bag", bytes.substr(0, index_pos), "bag is truncated: its index starts at byte");
 }
 
+// Found by fuzz/bag_fuzz: librosbag reads a message header at each offset of an index data record
+// without a bound check (SEGV on a wrong offset); io checks every offset against the chunk.
+TEST(Bag, IndexOffsetsThatMissAMessageAreRefusedBeforeLibrosbag) {
+  TempDir d;
+  writeBag(d / "a.bag", makeRecording(2, 3, 1));
+  std::string bytes;
+  {
+    std::ifstream in(d / "a.bag", std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  // The first index data record (op 0x04): walk the top-level records.
+  std::size_t entries = 0;
+  for (std::size_t pos = 13; pos + 8 <= bytes.size() && entries == 0;) {
+    std::uint32_t header_len = 0, data_len = 0;
+    std::memcpy(&header_len, bytes.data() + pos, 4);
+    const std::string header = bytes.substr(pos + 4, header_len);
+    std::memcpy(&data_len, bytes.data() + pos + 4 + header_len, 4);
+    const std::size_t data = pos + 8 + header_len;
+    if (header.find(std::string("op=\x04", 4)) != std::string::npos && data_len >= 12) entries = data;
+    pos = data + data_len;
+  }
+  ASSERT_NE(entries, 0u) << "no index data record";
+  std::string bad = bytes;
+  std::uint32_t offset = 0;
+  std::memcpy(&offset, bad.data() + entries + 8, 4);
+  offset += 1;  // one byte into the first message record
+  std::memcpy(bad.data() + entries + 8, &offset, 4);
+  std::ofstream(d / "offset.bag", std::ios::binary) << bad;
+  try {
+    readRecording(d / "offset.bag");
+    ADD_FAILURE() << "no exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(d / "offset.bag"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("not the start of a message record"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW(readRecording(d / "a.bag"));
+}
+
 // Header stamps out of order and duplicated while bag (receive) time is monotonic.
 void writeShuffledImu(const std::string& path, const std::vector<TimeNs>& stamps) {
   {
