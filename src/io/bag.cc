@@ -1,6 +1,7 @@
 // ROS1 bags (format 2.0) through Debian's librosbag_storage. All ROS types stay in this file.
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
+#include <ros/exception.h>
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/Imu.h>
@@ -562,7 +563,7 @@ ReadReport streamBag(const std::string& path, const RecordingHandlers& handlers,
   StampOrderer imus(o.topics.imu, reorder_window, &report.skipped_imu, &rep);
   StampOrderer images(image_topic, reorder_window, &report.skipped_images, &rep);
 
-  auto decodeImage = [&, image_topic](const rosbag::MessageInstance& mi) {
+  auto decodeImageUnchecked = [&, image_topic](const rosbag::MessageInstance& mi) {
     ImageFrame fr;
     std::string why;
     if (compressed) {
@@ -596,6 +597,26 @@ ReadReport streamBag(const std::string& path, const RecordingHandlers& handlers,
     }
     ++report.images;
     if (handlers.on_image) handlers.on_image(fr);
+  };
+  // One message that librosbag or its deserialiser cannot read is skipped, counted and named.
+  auto unreadable = [&](const rosbag::MessageInstance& mi, const char* what) {
+    const std::string& topic = mi.getTopic();
+    std::size_t* counter = topic == o.topics.lidar ? &report.skipped_scans
+                           : topic == o.topics.imu ? &report.skipped_imu
+                                                   : &report.skipped_images;
+    ++*counter;
+    rep.warn(topic + " unreadable", path + ": " + topic + " message at bag time " +
+                                        formatStampSeconds9(fromRos(mi.getTime())) + " unreadable (" + what +
+                                        "); skipped");
+  };
+  auto decodeImage = [&, image_topic](const rosbag::MessageInstance& mi) {
+    try {
+      decodeImageUnchecked(mi);
+    } catch (const rosbag::BagException& e) {
+      unreadable(mi, e.what());
+    } catch (const ros::Exception& e) {
+      unreadable(mi, e.what());
+    }
   };
 
   try {
@@ -650,13 +671,9 @@ ReadReport streamBag(const std::string& path, const RecordingHandlers& handlers,
           images.push(fromRos(h->header.stamp), [&, keep] { decodeImage(keep); });
         }
       } catch (const rosbag::BagException& e) {
-        std::size_t* counter = topic == o.topics.lidar ? &report.skipped_scans
-                               : topic == o.topics.imu ? &report.skipped_imu
-                                                       : &report.skipped_images;
-        ++*counter;
-        rep.warn(topic + " unreadable", path + ": " + topic + " message at bag time " +
-                                            formatStampSeconds9(fromRos(mi.getTime())) +
-                                            " unreadable (" + e.what() + "); skipped");
+        unreadable(mi, e.what());
+      } catch (const ros::Exception& e) {  // a message shorter than its type (StreamOverrunException)
+        unreadable(mi, e.what());
       }
     }
     scans.flush();

@@ -380,6 +380,24 @@ TEST(Bag, IndexOffsetsThatMissAMessageAreRefusedBeforeLibrosbag) {
   EXPECT_NO_THROW(readRecording(d / "a.bag"));
 }
 
+// The two bag_fuzz findings, as found: an index offset into the middle of a chunk (librosbag
+// SEGV) and a message shorter than its type (ros::serialization::StreamOverrunException, which
+// escaped without the file name). Either is refused naming the file, or read with the bad
+// message skipped and warned; never a crash or a bare "Buffer Overrun".
+TEST(Bag, FuzzFindingsAreRefusedOrSkippedNamingTheFile) {
+  for (const char* name : {"bag-index-offset.bag", "bag-message-overrun.bag"}) {
+    const std::string file = std::string(CRACKSCAN_FUZZ_REGRESSIONS) + "/" + name;
+    try {
+      const Recording r = readRecording(file);
+      bool named = false;
+      for (const auto& w : r.report.warnings) named = named || w.find(file) != std::string::npos;
+      EXPECT_TRUE(named || r.report.skipped_scans + r.report.skipped_imu + r.report.skipped_images == 0) << name;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(file), std::string::npos) << e.what();
+    }
+  }
+}
+
 // Header stamps out of order and duplicated while bag (receive) time is monotonic.
 void writeShuffledImu(const std::string& path, const std::vector<TimeNs>& stamps) {
   {
