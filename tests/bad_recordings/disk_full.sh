@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Disk full (docs/results/reliability.md): `crackscan run` into a small tmpfs (20, 48 and 56 MB:
-# full during the odometry, the fusion, the exports) and under a file-size limit (`ulimit -f`:
+# Disk full (docs/results/reliability.md): `crackscan run` into a small tmpfs (20 MB, 3/4 of a
+# complete run's size and 4 MB less than it: full during the odometry, the middle stages, the
+# last outputs) and under a file-size limit (`ulimit -f`:
 # EFBIG, SIGXFSZ ignored). Each must fail with exit 1 and a message naming the file and the
 # reason, leave no temporary file, and a `--resume` once there is space again must finish with
 # outputs identical to an uninterrupted run (so nothing half-written was trusted).
@@ -35,6 +36,7 @@ cleanup
 rm -rf "$RUNDIR" "$WORK/reference"
 "${RUN[@]}" >"$LOGS/reference.log" 2>&1 || { echo "reference run failed: $LOGS/reference.log"; exit 1; }
 mv "$RUNDIR" "$WORK/reference"
+TOTAL_MB="$(du -sm "$WORK/reference" | cut -f1)"  # a complete run folder (51 MB in 2026-12)
 
 # after_failure NAME LOG RC: checks the failed run, then (with space again) resumes and compares.
 after_failure() {
@@ -68,7 +70,7 @@ after_failure() {
   ((ok)) && echo "pass $name" || failures=$((failures + 1))
 }
 
-# 1. File-size limit (no mount needed): 20 MB per file; the dense map is ~40 MB.
+# 1. File-size limit (no mount needed): 20 MB per file; the odometry's map.pcd is larger.
 rm -rf "$RUNDIR"
 (ulimit -f 20480 && exec "${RUN[@]}") >"$LOGS/ulimit.log" 2>&1
 after_failure ulimit-20MB "$LOGS/ulimit.log" $? ulimit
@@ -78,7 +80,7 @@ mkdir -p "$RUNDIR"
 rm -rf "${RUNDIR:?}"/*
 if mount -t tmpfs -o size=1m tmpfs "$RUNDIR" 2>"$LOGS/mount.log"; then
   umount "$RUNDIR"
-  for size in 20 48 56; do
+  for size in 20 $((TOTAL_MB * 3 / 4)) $((TOTAL_MB - 4)); do
     rm -rf "${RUNDIR:?}"/*
     mount -t tmpfs -o "size=${size}m" tmpfs "$RUNDIR"
     "${RUN[@]}" >"$LOGS/tmpfs-$size.log" 2>&1
