@@ -2,8 +2,6 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
-#include <sys/resource.h>
-
 #include <algorithm>
 #include <cstdio>
 #include <iostream>
@@ -12,6 +10,7 @@
 #include "app/commands.h"
 #include "core/atomic_file.h"
 #include "core/calibration.h"
+#include "core/profile.h"
 #include "core/progress.h"
 #include "io/tum.h"
 #include "lio/outputs.h"
@@ -27,12 +26,8 @@ struct OdometryArgs {
 
 io::TumOrder order(const std::string& s) { return s == "wxyz" ? io::TumOrder::kWxyz : io::TumOrder::kXyzw; }
 
-// Peak resident set size of this process [MiB] (Linux: ru_maxrss in KiB).
-double peakRssMiB() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<double>(u.ru_maxrss) / 1024.0;
-}
+// Peak resident set size of this process [MiB] (core/profile.h).
+double peakRssMiB() { return static_cast<double>(peakRssBytes()) / (1024.0 * 1024.0); }
 
 void runOdometryCommand(const OdometryArgs& a) {
   const Calibration calib = loadCalibration(a.calib);

@@ -426,21 +426,22 @@ class BagStructureCheck {
     if (it == fields.end() || it->second.size() != 1) throw corrupt(at, "record without a one-byte 'op' field");
     return static_cast<unsigned char>(it->second[0]);
   }
-  std::uint64_t u64(const std::map<std::string, std::string>& fields, const char* name, std::uint64_t at) const {
+  /// A little-endian header field of exactly sizeof(T) bytes (as the format and this host).
+  template <class T>
+  T fixedField(const std::map<std::string, std::string>& fields, const char* name, std::uint64_t at) const {
     const auto it = fields.find(name);
-    if (it == fields.end() || it->second.size() != 8)
-      throw corrupt(at, std::string("record without an 8-byte '") + name + "' field");
-    std::uint64_t v = 0;
-    std::memcpy(&v, it->second.data(), 8);
+    if (it == fields.end() || it->second.size() != sizeof(T))
+      throw corrupt(at, std::string(sizeof(T) == 8 ? "record without an " : "record without a ") +
+                            std::to_string(sizeof(T)) + "-byte '" + name + "' field");
+    T v = 0;
+    std::memcpy(&v, it->second.data(), sizeof(T));
     return v;
   }
+  std::uint64_t u64(const std::map<std::string, std::string>& fields, const char* name, std::uint64_t at) const {
+    return fixedField<std::uint64_t>(fields, name, at);
+  }
   std::uint32_t u32(const std::map<std::string, std::string>& fields, const char* name, std::uint64_t at) const {
-    const auto it = fields.find(name);
-    if (it == fields.end() || it->second.size() != 4)
-      throw corrupt(at, std::string("record without a 4-byte '") + name + "' field");
-    std::uint32_t v = 0;
-    std::memcpy(&v, it->second.data(), 4);
-    return v;
+    return fixedField<std::uint32_t>(fields, name, at);
   }
   /// An index data record (op 0x04) lists the messages of the chunk before it by their offset in
   /// the chunk's uncompressed data; librosbag reads a record header at each offset without a bound
