@@ -41,6 +41,7 @@ int run(int argc, char** argv) {
   app.add_option("--train-crop", train_crop, "[px] time training steps on crops of this size instead (0: off)")
       ->capture_default_str();
   app.add_option("--batch", batch, "training batch")->capture_default_str();
+  app.add_flag("--channels-last", po.channels_last, "NHWC weights and inputs");
   CLI11_PARSE(app, argc, argv);
   if (std::sscanf(size.c_str(), "%dx%d", &w, &h) != 2) throw std::invalid_argument("--size must be WxH, got " + size);
   torch::set_num_threads(threads);
@@ -73,6 +74,7 @@ int run(int argc, char** argv) {
     return 0;
   }
   net->eval();
+  if (po.channels_last) toChannelsLast(net);
   cv::Mat img(h, w, CV_8UC3);
   cv::randu(img, 0, 255);
   cv::GaussianBlur(img, img, cv::Size(0, 0), 2.0);

@@ -84,7 +84,7 @@ void addCleanCommand(CLI::App& app) {
   cmd->add_option("--sor-k", o.sor_k, "SOR neighbours (paper K = 60; 0 = off)")->capture_default_str();
   cmd->add_option("--sor-std", o.sor_std_ratio, "SOR N (paper N = 1)")->capture_default_str();
   cmd->add_option("--mls-radius", o.mls_radius_m, "[m] MLS search radius")->capture_default_str();
-  cmd->add_option("--threads", o.threads, "MLS threads (0 = all cores)")->capture_default_str();
+  cmd->add_option("--threads", o.threads, "threads of the crop, SOR and MLS (0 = all cores)")->capture_default_str();
   cmd->add_option("--mls-order", o.mls_order, "MLS polynomial order")->capture_default_str();
   cmd->add_flag("!--no-mls", o.mls, "skip MLS smoothing");
   cmd->add_option("--voxel", o.voxel_m, "[m] voxel thinning after MLS (0 = off)")->capture_default_str();

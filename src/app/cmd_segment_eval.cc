@@ -68,6 +68,7 @@ void runEval(const EvalArgs& a) {
   const std::string path = a.model.empty() ? defaultSegModelPath() : a.model;
   auto m = seg::loadModel(path);
   m.net->to(seg::parseDevice(a.device));
+  if (a.opt.channels_last) seg::toChannelsLast(m.net);
   a.clahe.apply(m.norm);
   const float thr = a.threshold >= 0 ? a.threshold : m.threshold;
   nlohmann::json j{{"model", path}, {"threshold", thr}, {"downscale", a.opt.downscale}, {"tta", a.opt.tta},
@@ -106,6 +107,12 @@ void addSegmentEvalCommand(CLI::App& segment) {
   ev->add_option("--tile", a->opt.tile, "tile side [px]")->capture_default_str();
   ev->add_option("--overlap", a->opt.overlap, "tile overlap [px]")->capture_default_str();
   ev->add_option("--threshold", a->threshold, "mask threshold (default: the model's)");
+  ev->add_option("--cascade", a->opt.cascade_factor, "coarse pass at 1/F of the network's resolution, fine tiles only where it may hold a crack (0 = off)")->capture_default_str();
+  ev->add_option("--cascade-threshold", a->opt.cascade_threshold, "coarse probability that marks a fine tile")->capture_default_str();
+  ev->add_option("--cascade-tile", a->opt.cascade_tile, "[px] fine tile side")->capture_default_str();
+  ev->add_option("--cascade-margin", a->opt.cascade_margin, "[px] candidates grown by this much")->capture_default_str();
+  ev->add_option("--cascade-overlap", a->opt.cascade_overlap, "[px] fine tile overlap")->capture_default_str();
+  ev->add_flag("--channels-last", a->opt.channels_last, "NHWC weights and inputs (oneDNN)");
   a->clahe.add(ev);
   ev->add_option("--tta", a->opt.tta, "test-time augmentation: average 1, 2 (mirror), 4 (flips) or 8 (flips, transposes) views")->check(CLI::IsMember({1, 2, 4, 8}))->capture_default_str();
   ev->add_flag("--shape-filter", a->opt.shape_filter, "remove non-crack shapes from the masks: long straight lines (joints, saw cuts), compact blobs (pores)");

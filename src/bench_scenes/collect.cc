@@ -130,7 +130,8 @@ std::string thumbnail(const fs::path& run) {
   if (!fs::is_directory(images, ec)) return {};
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(images, ec))
-    if (e.path().extension() == ".png" || e.path().extension() == ".jpg") files.push_back(e.path());
+    if (e.path().extension() == ".tif" || e.path().extension() == ".png" || e.path().extension() == ".jpg")
+      files.push_back(e.path());
   if (files.empty()) return {};
   std::sort(files.begin(), files.end());
   fs::path best = files[files.size() / 2];

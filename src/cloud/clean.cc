@@ -7,15 +7,19 @@
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
 #include <pcl/surface/mls.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <map>
 #include <stdexcept>
-#include <thread>
 #include <unordered_map>
 
 #include "cloud/crop.h"
+#include "cloud/mls.h"
 #include "cloud/voxel.h"
 #include "core/profile.h"
 #include "core/voxel_key.h"
@@ -68,8 +72,70 @@ io::PointCloud selectPoints(const io::PointCloud& c, const std::vector<int>& idx
   return out;
 }
 
+namespace {
+CleanResult cleanCloudOnThisArena(const io::PointCloud& input, const CleanOptions& o, const CameraTrack* track);
+}  // namespace
+
+std::vector<int> statisticalInliers(const io::PointCloud& cloud, int k, double std_ratio) {
+  if (k < 1) throw std::invalid_argument("statisticalInliers: k must be >= 1");
+  const std::size_t n = cloud.size();
+  if (n <= static_cast<std::size_t>(k)) {
+    std::vector<int> all(n);
+    for (std::size_t i = 0; i < n; ++i) all[i] = static_cast<int>(i);
+    return all;
+  }
+  pcl::search::KdTree<pcl::PointXYZ> tree(false);
+  const auto pc = toPcl(cloud);
+  tree.setInputCloud(pc);
+  // Mean distance to the k nearest neighbours (the point itself, found first, left out), per point
+  // on every core; a point whose search fails gets none and is neither counted nor kept.
+  std::vector<float> mean_d(n, 0.0f);
+  std::vector<char> found(n, 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+    pcl::Indices nn(static_cast<std::size_t>(k) + 1);
+    std::vector<float> d2(static_cast<std::size_t>(k) + 1);
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      if (!std::isfinite((*pc)[i].x) || !std::isfinite((*pc)[i].y) || !std::isfinite((*pc)[i].z)) continue;
+      if (tree.nearestKSearch((*pc)[i], k + 1, nn, d2) == 0) continue;
+      double sum = 0.0;
+      for (int j = 1; j <= k; ++j) sum += std::sqrt(d2[static_cast<std::size_t>(j)]);
+      mean_d[i] = static_cast<float>(sum / k);
+      found[i] = 1;
+    }
+  });
+  // Keep a point when its mean distance is at most mean + std_ratio * stddev over all points
+  // (Rusu et al. 2008); the sums run in point order, so the threshold does not depend on threads.
+  double sum = 0.0, sq_sum = 0.0;
+  std::size_t valid = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!found[i]) continue;
+    sum += mean_d[i];
+    sq_sum += mean_d[i] * mean_d[i];
+    ++valid;
+  }
+  std::vector<int> keep;
+  if (valid < 2) return keep;
+  const double mean = sum / static_cast<double>(valid);
+  const double variance = (sq_sum - sum * sum / static_cast<double>(valid)) / (static_cast<double>(valid) - 1);
+  const double threshold = mean + std_ratio * std::sqrt(variance);
+  keep.reserve(valid);
+  for (std::size_t i = 0; i < n; ++i)
+    if (found[i] && mean_d[i] <= threshold) keep.push_back(static_cast<int>(i));
+  return keep;
+}
+
 CleanResult cleanCloud(const io::PointCloud& input, const CleanOptions& o, const CameraTrack* track) {
   o.check();
+  if (o.threads > 0) {
+    tbb::task_arena arena(o.threads);
+    return arena.execute([&] { return cleanCloudOnThisArena(input, o, track); });
+  }
+  return cleanCloudOnThisArena(input, o, track);
+}
+
+namespace {
+
+CleanResult cleanCloudOnThisArena(const io::PointCloud& input, const CleanOptions& o, const CameraTrack* track) {
   if (o.needsTrajectory() && !track)
     throw std::invalid_argument("crop: " + o.crop + " needs the trajectory and the calibration (or crop none / box)");
   using Clock = std::chrono::steady_clock;
@@ -126,13 +192,7 @@ CleanResult cleanCloud(const io::PointCloud& input, const CleanOptions& o, const
   // 2. Statistical Outlier Removal.
   if (o.sor_k > 0 && cur.size() > static_cast<std::size_t>(o.sor_k)) {
     ScopedStep step("cleaning/SOR");
-    pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
-    sor.setInputCloud(toPcl(cur));
-    sor.setMeanK(o.sor_k);
-    sor.setStddevMulThresh(o.sor_std_ratio);
-    pcl::Indices inliers;
-    sor.filter(inliers);
-    cur = selectPoints(cur, std::vector<int>(inliers.begin(), inliers.end()));
+    cur = selectPoints(cur, statisticalInliers(cur, o.sor_k, o.sor_std_ratio));
   }
   r.after_sor = cur.size();
 
@@ -140,36 +200,16 @@ CleanResult cleanCloud(const io::PointCloud& input, const CleanOptions& o, const
   std::vector<double> nx, ny, nz;
   if (o.mls && cur.size() > 10) {
     ScopedStep step("cleaning/MLS");
-    pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointNormal> mls;
-    auto src = toPcl(cur);
-    mls.setInputCloud(src);
-    mls.setSearchMethod(pcl::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
-    mls.setSearchRadius(o.mls_radius_m);
-    mls.setPolynomialOrder(o.mls_order);
-    mls.setComputeNormals(true);
-    mls.setProjectionMethod(pcl::MLSResult::ORTHOGONAL);
-    mls.setUpsamplingMethod(pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointNormal>::NONE);
-    mls.setNumberOfThreads(o.threads > 0 ? static_cast<unsigned>(o.threads)
-                                         : std::max(1u, std::thread::hardware_concurrency()));
-    pcl::PointCloud<pcl::PointNormal> smoothed;
-    mls.process(smoothed);
-    const auto corr = mls.getCorrespondingIndices();
-    // With several threads MLS appends its results in thread order; putting them back in input
-    // order makes the cleaned cloud (and every later stage) the same from run to run.
-    std::vector<std::size_t> order(smoothed.size());
-    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::sort(order.begin(), order.end(),
-              [&](std::size_t a, std::size_t b) { return corr->indices[a] < corr->indices[b]; });
-    std::vector<int> idx;
-    idx.reserve(order.size());
-    for (std::size_t i : order) idx.push_back(corr->indices[i]);
-    io::PointCloud out = selectPoints(cur, idx);
-    for (std::size_t k = 0; k < order.size(); ++k) {
-      const auto& q = smoothed[order[k]];
-      out.xyz[k] = q.getVector3fMap();
-      nx.push_back(q.normal_x);
-      ny.push_back(q.normal_y);
-      nz.push_back(q.normal_z);
+    MlsOptions mo;
+    mo.radius_m = o.mls_radius_m;
+    mo.order = o.mls_order;
+    const MlsResult m = movingLeastSquares(cur.xyz, mo);
+    io::PointCloud out = selectPoints(cur, std::vector<int>(m.kept.begin(), m.kept.end()));
+    for (std::size_t k = 0; k < m.kept.size(); ++k) {
+      out.xyz[k] = m.points[k];
+      nx.push_back(m.normals[k].x());
+      ny.push_back(m.normals[k].y());
+      nz.push_back(m.normals[k].z());
     }
     cur = std::move(out);
   } else if (cur.size() >= static_cast<std::size_t>(o.normal_k)) {
@@ -226,5 +266,7 @@ CleanResult cleanCloud(const io::PointCloud& input, const CleanOptions& o, const
   r.seconds = since(t0);
   return r;
 }
+
+}  // namespace
 
 }  // namespace crackscan::cloud

@@ -2,8 +2,9 @@
 // Map cleaning (method.md section 3), as `crackscan clean` and the pipeline's cleaning stage run
 // it: region-of-interest crop (what the cameras saw, near the camera path, or a box), optional
 // voxel-centroid pre-thinning, Statistical Outlier Removal, Moving Least Squares smoothing with
-// projection onto the fitted surface, optional voxel thinning, normals. PCL does the numerics;
-// fields of io::PointCloud are carried through.
+// projection onto the fitted surface, optional voxel thinning, normals. PCL's kd-tree serves the
+// SOR's searches (on every core) and the normals without MLS; MLS is cloud/mls.h. Fields of
+// io::PointCloud are carried through.
 #include <string>
 #include <vector>
 
@@ -35,7 +36,7 @@ struct CleanOptions {
   int mls_order = 2;             ///< MLS polynomial order (reference code 2)
   double voxel_m = 0.0;          ///< [m] voxel thinning after MLS (0 = off)
   int normal_k = 20;             ///< neighbours for normals when MLS is off
-  int threads = 0;               ///< MLS threads (OpenMP; 0 = all cores); not a config key
+  int threads = 0;               ///< threads of the crop, SOR and MLS (TBB; 0 = all cores); not a config key
   bool needsTrajectory() const { return crop == "view" || crop == "path"; }
   void check() const;            ///< throws std::invalid_argument naming the field
 };
@@ -81,5 +82,11 @@ CleanResult cleanCloud(const io::PointCloud& input, const CleanOptions& options,
 
 /// Keeps rows `indices` of every field (helper shared with other stages).
 io::PointCloud selectPoints(const io::PointCloud& cloud, const std::vector<int>& indices);
+
+/// Statistical outlier removal (Rusu et al. 2008), as PCL's StatisticalOutlierRemoval but with the
+/// neighbour searches on every core: indices of the points whose mean distance to their `k`
+/// nearest neighbours is at most the mean of those distances + `std_ratio` standard deviations.
+/// Clouds of at most `k` points are kept whole. Own code because PCL's filter searches on one core.
+std::vector<int> statisticalInliers(const io::PointCloud& cloud, int k, double std_ratio);
 
 }  // namespace crackscan::cloud

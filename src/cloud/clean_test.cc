@@ -1,6 +1,9 @@
 #include "cloud/clean.h"
 
 #include <gtest/gtest.h>
+#include <pcl/filters/statistical_outlier_removal.h>
+#include <pcl/point_types.h>
+#include <tbb/global_control.h>
 
 #include <cmath>
 #include <random>
@@ -46,6 +49,29 @@ CleanOptions plain() {
   return o;
 }
 
+// The own SOR keeps exactly the points PCL's StatisticalOutlierRemoval keeps, on any thread count.
+TEST(Clean, StatisticalInliersAreThoseOfPclOnAnyThreadCount) {
+  const auto in = noisyPlane(30000, 300);
+  auto pc = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  for (const auto& p : in.xyz) pc->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+  for (const auto& [k, ratio] : std::vector<std::pair<int, double>>{{50, 1.0}, {8, 2.0}}) {
+    pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
+    sor.setInputCloud(pc);
+    sor.setMeanK(k);
+    sor.setStddevMulThresh(ratio);
+    pcl::Indices expected;
+    sor.filter(expected);
+    ASSERT_GT(expected.size(), 25000u);
+    for (int threads : {1, 2, 4}) {
+      tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+      const std::vector<int> got = statisticalInliers(in, k, ratio);
+      EXPECT_EQ(got, std::vector<int>(expected.begin(), expected.end())) << "k " << k << ", " << threads << " threads";
+    }
+  }
+  EXPECT_EQ(statisticalInliers(noisyPlane(5, 0), 8, 1.0).size(), 5u);  // at most k points: all kept
+  EXPECT_THROW(statisticalInliers(in, 0, 1.0), std::invalid_argument);
+}
+
 TEST(Clean, SorRemovesOutliersAndMlsSmooths) {
   const auto in = noisyPlane(20000, 200);
   CleanOptions o = plain();
@@ -70,12 +96,13 @@ TEST(Clean, SorRemovesOutliersAndMlsSmooths) {
 }
 
 TEST(Clean, MultiThreadedMlsKeepsTheInputOrder) {
-  // MLS threads append in thread order; the output must still follow the input (reproducible).
+  // The cleaned cloud follows the input order and is the same on 1 and 2 threads.
   const auto in = noisyPlane(20000, 0);
   CleanOptions o = plain();
-  o.sor_k = 0;
+  o.threads = 1;
+  const auto a = cleanCloud(in, o);
   o.threads = 2;
-  const auto a = cleanCloud(in, o), b = cleanCloud(in, o);
+  const auto b = cleanCloud(in, o);
   ASSERT_EQ(a.cloud.size(), b.cloud.size());
   const auto& id = a.cloud.field("id");
   for (std::size_t i = 1; i < id.size(); ++i) ASSERT_LT(id[i - 1], id[i]) << "at " << i;

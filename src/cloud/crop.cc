@@ -1,6 +1,8 @@
 #include "cloud/crop.h"
 
 #include <Eigen/Geometry>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -51,30 +53,36 @@ io::PointCloud cropToView(const io::PointCloud& cloud, const Trajectory& T_world
   const double bx = 1.2 * std::max(cam.cx + 1, cam.width - cam.cx) / cam.fx;
   const double by = 1.2 * std::max(cam.cy + 1, cam.height - cam.cy) / cam.fy;
   const double cell = 0.02;
-  std::unordered_map<std::uint64_t, bool> seen;
-  std::vector<int> keep;
+  // Cells in order of first appearance (one pass, one core), then the cells' visibility tests
+  // on every core: each cell's answer depends only on the cell, so the result is the same.
+  std::unordered_map<std::uint64_t, std::uint32_t> cell_of;
+  std::vector<Eigen::Vector3i> cells;
+  std::vector<std::uint32_t> point_cell(cloud.size());
   for (std::size_t i = 0; i < cloud.size(); ++i) {
-    const auto& p = cloud.xyz[i];
-    const Eigen::Vector3i v = (p.cast<double>() / cell).array().floor().cast<int>();
-    const std::uint64_t key = packVoxelKey(v.x(), v.y(), v.z());
-    auto it = seen.find(key);
-    if (it == seen.end()) {
-      const Vec3 c = (v.cast<double>().array() + 0.5).matrix() * cell;
-      bool vis = false;
+    const Eigen::Vector3i v = (cloud.xyz[i].cast<double>() / cell).array().floor().cast<int>();
+    const auto [it, inserted] = cell_of.try_emplace(packVoxelKey(v.x(), v.y(), v.z()), static_cast<std::uint32_t>(cells.size()));
+    if (inserted) cells.push_back(v);
+    point_cell[i] = it->second;
+  }
+  std::vector<char> visible(cells.size(), 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cells.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t k = r.begin(); k < r.end(); ++k) {
+      const Vec3 c = (cells[k].cast<double>().array() + 0.5).matrix() * cell;
       for (const Pose& T : T_camera_world) {
         const Vec3 q = T * c;
         if (q.z() < 0.05 || q.z() > max_depth_m + cell || std::abs(q.x() / q.z()) > bx || std::abs(q.y() / q.z()) > by)
           continue;
         const auto px = cam.project(q);
         if (px && cam.inImage(*px, -0.05 * cam.width)) {
-          vis = true;
+          visible[k] = 1;
           break;
         }
       }
-      it = seen.emplace(key, vis).first;
     }
-    if (it->second) keep.push_back(static_cast<int>(i));
-  }
+  });
+  std::vector<int> keep;
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    if (visible[point_cell[i]]) keep.push_back(static_cast<int>(i));
   return selectPoints(cloud, keep);
 }
 

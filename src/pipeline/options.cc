@@ -77,6 +77,9 @@ void SegmentationOptions::check() const {
   require(tile >= 64, "tile", "must be >= 64 [px]");
   require(overlap >= 0 && overlap < tile, "overlap", "must be in [0, tile) [px]");
   require(tile_batch >= 1, "tile_batch", "must be >= 1");
+  require(cascade == 0 || cascade >= 2, "cascade", "must be 0 (off) or >= 2");
+  require(cascade_threshold >= 0 && cascade_threshold < 1, "cascade_threshold", "must be in [0, 1)");
+  require(cascade_tile >= 64 && cascade_tile % 16 == 0, "cascade_tile", "must be a multiple of 16, >= 64 [px]");
   require(threshold < 1, "threshold", "must be < 1 (< 0: the model's)");
   require(threads >= 1, "threads", "must be >= 1");
   require(device == "cpu" || device.rfind("cuda", 0) == 0, "device", "must be cpu, cuda or cuda:N, got '" + device + "'");

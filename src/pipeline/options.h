@@ -38,6 +38,14 @@ struct SegmentationOptions {
   int tile = 2048;         ///< [px] tile side after downscale (2048: a half-resolution frame in one pass)
   int overlap = 128;       ///< [px] minimum tile overlap
   int tile_batch = 1;      ///< tiles per forward pass
+  /// Cascade (seg::PredictOptions): a coarse pass at 1/cascade of the network's resolution, then
+  /// that resolution only on tiles where the coarse probability reaches cascade_threshold
+  /// (0 = off; frames under 1536 px at the network's resolution run in one pass anyway). Off by
+  /// default: on walkway-slab it saved 12 % of the segmentation stage but the tiles' smaller
+  /// context cost widths and cracks (docs/results/performance.md).
+  int cascade = 0;
+  double cascade_threshold = 0.1;  ///< [-] coarse probability that marks a fine tile
+  int cascade_tile = 448;          ///< [px] fine tile side at the network's resolution (multiple of 16)
   double threshold = -1;   ///< crack probability threshold (< 0: the model's own)
   /// Remove long straight lines (formwork joints, saw cuts) and compact blobs (pores) from the
   /// masks, and their probability
@@ -57,6 +65,9 @@ void visitFields(SegmentationOptions& o, V& v) {
   v("tile", o.tile, "[px] tile side");
   v("overlap", o.overlap, "[px] tile overlap");
   v("tile_batch", o.tile_batch, "tiles per forward pass");
+  v("cascade", o.cascade, "coarse pass at 1/N of the network's resolution, fine tiles only where it may hold a crack (0 = off)");
+  v("cascade_threshold", o.cascade_threshold, "coarse probability that marks a fine tile");
+  v("cascade_tile", o.cascade_tile, "[px] fine tile side (multiple of 16)");
   v("threshold", o.threshold, "probability threshold (< 0: the model's)");
   v("shape_filter", o.shape_filter, "remove long straight lines (joints, saw cuts) and compact blobs (pores) from the masks");
   v("threads", o.threads, "LibTorch threads");

@@ -42,6 +42,11 @@ const std::vector<int>& fastPng() {
   return p;
 }
 
+const std::vector<int>& rawTiff() {
+  static const std::vector<int> p = {cv::IMWRITE_TIFF_COMPRESSION, 1};  // 1 = none (libtiff COMPRESSION_NONE)
+  return p;
+}
+
 cv::Mat readImageOrThrow(const std::string& p, int flags) {
   ScopedStep step("io/read image");
   cv::Mat m = cv::imread(p, flags);

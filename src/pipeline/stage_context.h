@@ -48,6 +48,9 @@ struct StageContext {
 
 /// Fast PNG (level 1): full-resolution images and maps at the default level took about a second each.
 const std::vector<int>& fastPng();
+/// Uncompressed TIFF, for the 12 MP keyframes: a twentieth of PNG level 1's time to write and a
+/// quarter to read; PNG compressed them only to a third (concrete texture is noise to deflate).
+const std::vector<int>& rawTiff();
 cv::Mat readImageOrThrow(const std::string& path, int flags);
 /// Encodes `image` by the extension of `path` and writes it atomically (core/atomic_file.h):
 /// throws naming the file when it cannot be encoded or written (disk full), never leaves half a file.

@@ -10,6 +10,7 @@
 #include "pipeline/pipeline.h"
 #include "pipeline/stage_table.h"
 #include "pipeline/stages.h"
+#include "pipeline/stages/keyframes.h"
 
 namespace crackscan::pipeline {
 namespace {
@@ -141,6 +142,18 @@ TEST(Stages, ResumeNamesTheMissingFileAndItsStage) {
   }
   fs::create_directories(d / StageFiles::kMasks);
   EXPECT_NO_THROW(validateResume(d.string(), named("fusion")));
+  fs::remove_all(d);
+}
+
+// Keyframe images are uncompressed TIFF; run folders of earlier versions keep their PNGs readable.
+TEST(Stages, KeyframeImagesAreTiffWithPngOfEarlierRunsFound) {
+  const fs::path d = tempDir("kfimages");
+  const std::string dir = d.string(), name = "1700000000.500000";
+  EXPECT_EQ(keyframeImageFile(dir, name), dir + "/" + name + ".tif");  // neither: the file expected
+  touch(d / (name + ".png"));
+  EXPECT_EQ(keyframeImageFile(dir, name), dir + "/" + name + ".png");
+  touch(d / (name + ".tif"));
+  EXPECT_EQ(keyframeImageFile(dir, name), dir + "/" + name + ".tif");
   fs::remove_all(d);
 }
 

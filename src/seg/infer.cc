@@ -14,6 +14,18 @@ void PredictOptions::check() const {
   if (!(downscale > 0.0) || !std::isfinite(downscale))
     throw std::invalid_argument("PredictOptions.downscale must be > 0 (below 1 upsamples)");
   if (tile_batch < 1) throw std::invalid_argument("PredictOptions.tile_batch must be >= 1");
+  if (cascade_factor < 0 || cascade_factor == 1)
+    throw std::invalid_argument("PredictOptions.cascade_factor must be 0 (off) or >= 2");
+  if (cascade_factor > 0) {
+    if (cascade_tile < 64 || cascade_tile % 16 != 0)
+      throw std::invalid_argument("PredictOptions.cascade_tile must be a multiple of 16, >= 64");
+    if (cascade_overlap < 0 || cascade_overlap >= cascade_tile / 2)
+      throw std::invalid_argument("PredictOptions.cascade_overlap must be in [0, cascade_tile/2)");
+    if (cascade_margin < 0) throw std::invalid_argument("PredictOptions.cascade_margin must be >= 0");
+    if (cascade_batch < 1) throw std::invalid_argument("PredictOptions.cascade_batch must be >= 1");
+    if (!(cascade_threshold >= 0.0 && cascade_threshold < 1.0))
+      throw std::invalid_argument("PredictOptions.cascade_threshold must be in [0, 1)");
+  }
   if (tta != 1 && tta != 2 && tta != 4 && tta != 8)
     throw std::invalid_argument("PredictOptions.tta must be 1, 2, 4 or 8 (got " + std::to_string(tta) + ")");
   if (shape_filter) shape_filter_options.check();
@@ -33,6 +45,12 @@ torch::Tensor imageToTensor(const cv::Mat& bgr, const Normalization& norm) {
   return ((t - mean) / sd).unsqueeze(0).contiguous();
 }
 
+void toChannelsLast(DeepLabV3Plus& net) {
+  torch::NoGradGuard no_grad;
+  for (auto& p : net->parameters())
+    if (p.dim() == 4) p.set_data(p.contiguous(torch::MemoryFormat::ChannelsLast));
+}
+
 std::vector<int> tileOrigins(int n, int t, int o) {
   if (n <= t) return {0};
   const int step = t - o;
@@ -46,7 +64,7 @@ std::vector<int> tileOrigins(int n, int t, int o) {
 namespace {
 
 // Logits for a tensor whose sides need not be multiples of 16: reflect-pad, run, crop.
-torch::Tensor forwardPadded(DeepLabV3Plus& net, const torch::Tensor& x) {
+torch::Tensor forwardPadded(DeepLabV3Plus& net, const torch::Tensor& x, bool channels_last) {
   const int64_t h = x.size(2), w = x.size(3);
   const int64_t ph = (16 - h % 16) % 16, pw = (16 - w % 16) % 16;
   torch::Tensor in = x;
@@ -59,6 +77,7 @@ torch::Tensor forwardPadded(DeepLabV3Plus& net, const torch::Tensor& x) {
     else po.mode(torch::kReplicate);
     in = F::pad(x, po);
   }
+  if (channels_last) in = in.contiguous(torch::MemoryFormat::ChannelsLast);
   // The net may live on a GPU (--device); tensors around it stay on the CPU.
   const torch::Device dev = net->parameters().front().device();
   if (!dev.is_cpu()) return net->forward(in.to(dev)).slice(2, 0, h).slice(3, 0, w).to(torch::kCPU);
@@ -76,6 +95,54 @@ std::vector<float> ramp(int n, int o, bool lo, bool hi) {
   return w;
 }
 
+// A grid of tiles (origins ys x xs, side th x tw) over the normalised frame `x`; runs the tiles
+// `jobs` (grid row, column) `batch` at a time and adds their probabilities, blended with
+// raised-cosine weights, into acc and wsum.
+struct TileGrid {
+  std::vector<int> ys, xs;
+  int th, tw, overlap;
+};
+struct TileJob {
+  int y, x;
+};
+
+void addTiles(DeepLabV3Plus& net, const torch::Tensor& x, const TileGrid& g, const std::vector<TileJob>& jobs,
+              size_t batch, bool channels_last, cv::Mat& acc, cv::Mat& wsum) {
+  for (size_t b = 0; b < jobs.size(); b += batch) {
+    const size_t e = std::min(jobs.size(), b + batch);
+    std::vector<torch::Tensor> tiles;
+    for (size_t k = b; k < e; ++k)
+      tiles.push_back(x.slice(2, g.ys[jobs[k].y], g.ys[jobs[k].y] + g.th).slice(3, g.xs[jobs[k].x], g.xs[jobs[k].x] + g.tw));
+    auto p = torch::sigmoid(forwardPadded(net, torch::cat(tiles, 0), channels_last)).contiguous();
+    for (size_t k = b; k < e; ++k) {
+      const int iy = jobs[k].y, ix = jobs[k].x;
+      const auto wy = ramp(g.th, g.overlap, iy > 0, iy + 1 < static_cast<int>(g.ys.size()));
+      const auto wx = ramp(g.tw, g.overlap, ix > 0, ix + 1 < static_cast<int>(g.xs.size()));
+      const float* pp = p[static_cast<int64_t>(k - b)][0].data_ptr<float>();
+      for (int r = 0; r < g.th; ++r) {
+        float* a = acc.ptr<float>(g.ys[iy] + r) + g.xs[ix];
+        float* s = wsum.ptr<float>(g.ys[iy] + r) + g.xs[ix];
+        const float* q = pp + static_cast<size_t>(r) * g.tw;
+        for (int c = 0; c < g.tw; ++c) {
+          const float w = wy[r] * wx[c];
+          a[c] += w * q[c];
+          s[c] += w;
+        }
+      }
+    }
+  }
+}
+
+TileGrid tileGrid(int H, int W, int tile, int overlap) {
+  TileGrid g;
+  g.th = std::min(tile, H);
+  g.tw = std::min(tile, W);
+  g.overlap = overlap;
+  g.ys = tileOrigins(H, g.th, overlap);
+  g.xs = tileOrigins(W, g.tw, overlap);
+  return g;
+}
+
 // Tiled probability of `src` at the network's resolution.
 cv::Mat tiledProbability(DeepLabV3Plus& net, const Normalization& norm, const cv::Mat& src,
                          const PredictOptions& opt) {
@@ -83,41 +150,57 @@ cv::Mat tiledProbability(DeepLabV3Plus& net, const Normalization& norm, const cv
   const int H = src.rows, W = src.cols;
   cv::Mat prob;
   if (H <= opt.tile && W <= opt.tile) {
-    auto p = torch::sigmoid(forwardPadded(net, x))[0][0].contiguous();
+    auto p = torch::sigmoid(forwardPadded(net, x, opt.channels_last))[0][0].contiguous();
     prob = cv::Mat(H, W, CV_32F, p.data_ptr<float>()).clone();
   } else {
-    const int th = std::min(opt.tile, H), tw = std::min(opt.tile, W);
-    const auto ys = tileOrigins(H, th, opt.overlap), xs = tileOrigins(W, tw, opt.overlap);
+    const TileGrid g = tileGrid(H, W, opt.tile, opt.overlap);
     cv::Mat acc = cv::Mat::zeros(H, W, CV_32F), wsum = cv::Mat::zeros(H, W, CV_32F);
-    struct Job { int y, x; };
-    std::vector<Job> jobs;
-    for (size_t i = 0; i < ys.size(); ++i)
-      for (size_t j = 0; j < xs.size(); ++j) jobs.push_back({static_cast<int>(i), static_cast<int>(j)});
-    for (size_t b = 0; b < jobs.size(); b += opt.tile_batch) {
-      const size_t e = std::min(jobs.size(), b + opt.tile_batch);
-      std::vector<torch::Tensor> tiles;
-      for (size_t k = b; k < e; ++k)
-        tiles.push_back(x.slice(2, ys[jobs[k].y], ys[jobs[k].y] + th)
-                            .slice(3, xs[jobs[k].x], xs[jobs[k].x] + tw));
-      auto p = torch::sigmoid(forwardPadded(net, torch::cat(tiles, 0))).contiguous();
-      for (size_t k = b; k < e; ++k) {
-        const int iy = jobs[k].y, ix = jobs[k].x;
-        const auto wy = ramp(th, opt.overlap, iy > 0, iy + 1 < static_cast<int>(ys.size()));
-        const auto wx = ramp(tw, opt.overlap, ix > 0, ix + 1 < static_cast<int>(xs.size()));
-        const float* pp = p[static_cast<int64_t>(k - b)][0].data_ptr<float>();
-        for (int r = 0; r < th; ++r) {
-          float* a = acc.ptr<float>(ys[iy] + r) + xs[ix];
-          float* s = wsum.ptr<float>(ys[iy] + r) + xs[ix];
-          const float* q = pp + static_cast<size_t>(r) * tw;
-          for (int c = 0; c < tw; ++c) {
-            const float w = wy[r] * wx[c];
-            a[c] += w * q[c];
-            s[c] += w;
-          }
-        }
-      }
-    }
+    std::vector<TileJob> jobs;
+    for (size_t i = 0; i < g.ys.size(); ++i)
+      for (size_t j = 0; j < g.xs.size(); ++j) jobs.push_back({static_cast<int>(i), static_cast<int>(j)});
+    addTiles(net, x, g, jobs, static_cast<size_t>(opt.tile_batch), opt.channels_last, acc, wsum);
     cv::divide(acc, wsum, prob);
+  }
+  return prob;
+}
+
+// Cascade at the network's resolution (`src`): coarse pass, then fine tiles where it may hold a crack.
+cv::Mat cascadedProbability(DeepLabV3Plus& net, const Normalization& norm, const cv::Mat& src,
+                            const PredictOptions& opt, CascadeStats* stats) {
+  const int H = src.rows, W = src.cols, f = opt.cascade_factor;
+  cv::Mat coarse_img;
+  cv::resize(src, coarse_img, cv::Size(std::max(1, (W + f / 2) / f), std::max(1, (H + f / 2) / f)), 0, 0,
+             cv::INTER_AREA);
+  PredictOptions whole = opt;
+  whole.tile = std::max({opt.tile, coarse_img.cols, coarse_img.rows});
+  cv::Mat prob;
+  cv::resize(tiledProbability(net, norm, coarse_img, whole), prob, src.size(), 0, 0, cv::INTER_LINEAR);
+  cv::Mat cand = prob >= opt.cascade_threshold;
+  if (opt.cascade_margin > 0)
+    cv::dilate(cand, cand,
+               cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * opt.cascade_margin + 1, 2 * opt.cascade_margin + 1)));
+  const TileGrid g = tileGrid(H, W, opt.cascade_tile, opt.cascade_overlap);
+  std::vector<TileJob> jobs;
+  for (size_t i = 0; i < g.ys.size(); ++i)
+    for (size_t j = 0; j < g.xs.size(); ++j)
+      if (cv::countNonZero(cand(cv::Rect(g.xs[j], g.ys[i], g.tw, g.th))) > 0)
+        jobs.push_back({static_cast<int>(i), static_cast<int>(j)});
+  if (stats) {
+    stats->tiles += static_cast<int>(g.ys.size() * g.xs.size());
+    stats->fine_tiles += static_cast<int>(jobs.size());
+  }
+  if (jobs.empty()) return prob;
+  // One normalised tensor of the whole frame, so that the fine tiles see the same contrast
+  // equalisation as a single pass would.
+  const torch::Tensor x = imageToTensor(src, norm);
+  cv::Mat acc = cv::Mat::zeros(H, W, CV_32F), wsum = cv::Mat::zeros(H, W, CV_32F);
+  addTiles(net, x, g, jobs, static_cast<size_t>(opt.cascade_batch), opt.channels_last, acc, wsum);
+  for (int r = 0; r < H; ++r) {
+    float* pr = prob.ptr<float>(r);
+    const float* a = acc.ptr<float>(r);
+    const float* s = wsum.ptr<float>(r);
+    for (int c = 0; c < W; ++c)
+      if (s[c] > 0) pr[c] = a[c] / s[c];
   }
   return prob;
 }
@@ -150,7 +233,13 @@ cv::Mat dihedralInverse(const cv::Mat& m, int k) {
 
 cv::Mat predictProbability(DeepLabV3Plus& net, const Normalization& norm, const cv::Mat& bgr,
                            const PredictOptions& opt) {
+  return predictProbability(net, norm, bgr, opt, nullptr);
+}
+
+cv::Mat predictProbability(DeepLabV3Plus& net, const Normalization& norm, const cv::Mat& bgr,
+                           const PredictOptions& opt, CascadeStats* stats) {
   opt.check();
+  if (stats) *stats = {};
   torch::InferenceMode guard;
   cv::Mat src = bgr;
   if (opt.downscale != 1.0) {
@@ -165,7 +254,10 @@ cv::Mat predictProbability(DeepLabV3Plus& net, const Normalization& norm, const 
   cv::Mat prob;
   for (int v = 0; v < opt.tta; ++v) {
     const int k = kOrder[v];
-    cv::Mat p = dihedralInverse(tiledProbability(net, norm, dihedral(src, k), opt), k);
+    const cv::Mat view = dihedral(src, k);
+    const bool cascade = opt.cascade_factor > 0 && std::max(view.cols, view.rows) >= opt.cascade_min_px;
+    cv::Mat p = dihedralInverse(cascade ? cascadedProbability(net, norm, view, opt, stats)
+                                        : tiledProbability(net, norm, view, opt), k);
     if (prob.empty()) prob = p;
     else prob += p;
   }

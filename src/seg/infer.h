@@ -23,8 +23,36 @@ struct PredictOptions {
   int tta = 1;
   bool shape_filter = false;  ///< binaryMask: remove straight lines and compact blobs
   ShapeFilterOptions shape_filter_options;
+  /// Cascade (0 = off): a coarse pass at 1/cascade_factor of the network's resolution first, then
+  /// the network's resolution only on tiles (cascade_tile) where the coarse probability reaches
+  /// cascade_threshold within cascade_margin; elsewhere the coarse probability, upsampled. Used
+  /// only when the input at the network's resolution is at least cascade_min_px on its long side.
+  int cascade_factor = 0;
+  double cascade_threshold = 0.1;   ///< [-] coarse probability that marks a tile for the fine pass
+  /// [px, network resolution] fine tile side (multiple of 16): 448 with 32 px overlap tiles
+  /// 2048 x 1500 with 1.3 x its area; 256 lost 1.1 IoU points to the smaller context.
+  int cascade_tile = 448;
+  int cascade_overlap = 32;         ///< [px] fine tile overlap (blended)
+  int cascade_margin = 32;          ///< [px] candidates are grown by this much before picking tiles
+  int cascade_min_px = 1536;        ///< [px] smaller inputs run in one pass
+  int cascade_batch = 8;            ///< fine tiles per forward pass
+  /// Feed the network NHWC (channels-last) tensors; pair with toChannelsLast(net).
+  bool channels_last = false;
   void check() const;
 };
+
+/// What the last cascaded prediction did (for profiles and tests).
+struct CascadeStats {
+  int tiles = 0;      ///< fine tiles in the grid (summed over test-time views)
+  int fine_tiles = 0; ///< of them run at the network's resolution
+};
+
+/// predictProbability, also saying how much of the cascade's fine grid ran.
+cv::Mat predictProbability(DeepLabV3Plus& net, const Normalization& norm, const cv::Mat& bgr,
+                           const PredictOptions& opt, CascadeStats* stats);
+
+/// Stores the net's 4-D weights channels-last (NHWC), the layout oneDNN's convolutions prefer.
+void toChannelsLast(DeepLabV3Plus& net);
 
 /// BGR 8-bit image -> normalised RGB float tensor [1, 3, H, W].
 torch::Tensor imageToTensor(const cv::Mat& bgr, const Normalization& norm);

@@ -143,6 +143,54 @@ TEST(SegInfer, TiledEqualsWholeImage) {
   EXPECT_LT(mx, 1e-5);
 }
 
+TEST(SegInfer, CascadeRunsFineTilesOnlyWhereTheCoarsePassMayHoldACrack) {
+  torch::manual_seed(4);
+  DeepLabV3Plus net(tinyConfig());
+  net->eval();
+  const Normalization norm;
+  const Sample s = syntheticSample(300, 236, 6);
+  PredictOptions c;
+  c.tile = 512;
+  c.cascade_factor = 2;
+  c.cascade_tile = 128;
+  c.cascade_overlap = 32;
+  c.cascade_min_px = 200;
+  // Every tile marked: exactly the tiled prediction with the cascade's tile grid.
+  c.cascade_threshold = 0.0;
+  CascadeStats st;
+  const cv::Mat all = predictProbability(net, norm, s.image, c, &st);
+  PredictOptions tiled;
+  tiled.tile = 128;
+  tiled.overlap = 32;
+  cv::Mat d;
+  cv::absdiff(all, predictProbability(net, norm, s.image, tiled), d);
+  double mx = 0;
+  cv::minMaxLoc(d, nullptr, &mx);
+  EXPECT_LT(mx, 1e-5);
+  EXPECT_EQ(st.tiles, 9);  // 3 x 3 tiles of 128 over 300 x 236
+  EXPECT_EQ(st.fine_tiles, st.tiles);
+  // No tile marked: the coarse pass (half resolution), brought back to the input's size.
+  c.cascade_threshold = 0.999;
+  const cv::Mat none = predictProbability(net, norm, s.image, c, &st);
+  EXPECT_EQ(st.fine_tiles, 0);
+  EXPECT_EQ(none.size(), s.image.size());
+  PredictOptions half;
+  half.tile = 512;
+  half.downscale = 300.0 / 150.0;
+  cv::absdiff(none, predictProbability(net, norm, s.image, half), d);
+  cv::minMaxLoc(d, nullptr, &mx);
+  EXPECT_LT(mx, 1e-5);
+  // Smaller frames run in one pass; bad values are named.
+  c.cascade_min_px = 400;
+  predictProbability(net, norm, s.image, c, &st);
+  EXPECT_EQ(st.tiles, 0);
+  c.cascade_factor = 1;
+  EXPECT_THROW(c.check(), std::invalid_argument);
+  c.cascade_factor = 2;
+  c.cascade_tile = 100;
+  EXPECT_THROW(c.check(), std::invalid_argument);
+}
+
 TEST(SegInfer, DownscaleKeepsSize) {
   DeepLabV3Plus net(tinyConfig());
   net->eval();

@@ -1,5 +1,5 @@
 // Keyframes: the images of the recording with a pose that pass the selector (motion, overlap with
-// the cleaned cloud), written as PNG with keyframes.json and the calibration for their size.
+// the cleaned cloud), written as uncompressed TIFF with keyframes.json and the calibration for their size.
 #include "pipeline/stages/keyframes.h"
 
 #include <fmt/format.h>
@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <optional>
 
 #include "core/profile.h"
@@ -93,8 +94,8 @@ void run(StageContext& ctx) {
     cv::Mat img = f.image;
     if (img.depth() != CV_8U) img.convertTo(img, CV_8U, 1.0 / 257);
     {
-      ScopedStep step("keyframes/write png (wait)");
-      writer.write(images + "/" + name + ".png", img, fastPng());
+      ScopedStep step("keyframes/write image (wait)");
+      writer.write(images + "/" + name + ".tif", img, rawTiff());
     }
     list.push_back({{"index", i}, {"stamp_ns", f.stamp}, {"name", name}, {"reason", d.reason},
                     {"translation_m", d.translation_m}, {"rotation_deg", d.rotation_deg}, {"overlap", d.overlap},
@@ -121,6 +122,13 @@ void run(StageContext& ctx) {
 }
 
 }  // namespace
+
+std::string keyframeImageFile(const std::string& images_dir, const std::string& name) {
+  const std::string tif = images_dir + "/" + name + ".tif", png = images_dir + "/" + name + ".png";
+  std::error_code ec;
+  if (!std::filesystem::exists(tif, ec) && std::filesystem::exists(png, ec)) return png;
+  return tif;
+}
 
 std::vector<Keyframe> readKeyframes(const std::string& p) {
   const json j = readJson(p);

@@ -77,7 +77,7 @@ void run(StageContext& ctx) {
     for (int w = 0; w < std::max(1, tbb::this_task_arena::max_concurrency()); ++w)
       segmenters.push_back(std::make_unique<refine::ClassicSegmenter>(ro.classic));
   auto refineKeyframe = [&](const Keyframe& k, refine::PromptSegmenter* segmenter) {
-    const cv::Mat img = readImageOrThrow(png(images, k.name), cv::IMREAD_COLOR);
+    const cv::Mat img = readImageOrThrow(keyframeImageFile(images, k.name), cv::IMREAD_COLOR);
     const cv::Mat base = readImageOrThrow(png(base_masks, k.name), cv::IMREAD_GRAYSCALE);
     cv::Mat prob;
     const std::string prob_path = png(base_probs, k.name);

@@ -59,6 +59,10 @@ void run(StageContext& ctx) {
   po.overlap = so.overlap;
   po.tile_batch = so.tile_batch;
   po.shape_filter = so.shape_filter;
+  po.cascade_factor = so.cascade;
+  po.cascade_threshold = so.cascade_threshold;
+  po.cascade_tile = so.cascade_tile;
+  seg::CascadeStats cascade_total;
   std::uint64_t crack_px = 0;
   double used_downscale = so.downscale;
   const std::string images = ctx.file("keyframes/images");
@@ -67,7 +71,7 @@ void run(StageContext& ctx) {
     cv::Mat img;
     {
       ScopedStep step("segmentation/read image");
-      img = readImageOrThrow(images + "/" + kfs[i].name + ".png", cv::IMREAD_COLOR);
+      img = readImageOrThrow(keyframeImageFile(images, kfs[i].name), cv::IMREAD_COLOR);
     }
     po.downscale = so.downscale > 0 ? so.downscale : std::max(1.0, static_cast<double>(img.cols) / so.auto_width_px);
     used_downscale = po.downscale;
@@ -76,7 +80,10 @@ void run(StageContext& ctx) {
     cv::Mat prob, mask;
     {
       ScopedStep step("segmentation/network");
-      prob = seg::predictProbability(m.net, m.norm, img, po);
+      seg::CascadeStats cs;
+      prob = seg::predictProbability(m.net, m.norm, img, po, &cs);
+      cascade_total.tiles += cs.tiles;
+      cascade_total.fine_tiles += cs.fine_tiles;
     }
     {
       ScopedStep step("segmentation/mask + shape filter");
@@ -94,9 +101,14 @@ void run(StageContext& ctx) {
   }
   writer.finish();
   ctx.record.summary = {{"model", model_path}, {"threshold", thr}, {"downscale", used_downscale}, {"masks", kfs.size()},
-                        {"crack_pixels", crack_px},
-                        {"detail", fmt::format("{} on {} keyframes (downscale {}), {} crack pixels",
+                        {"crack_pixels", crack_px}, {"cascade_tiles", cascade_total.tiles},
+                        {"cascade_fine_tiles", cascade_total.fine_tiles},
+                        {"detail", fmt::format("{} on {} keyframes (downscale {}{}), {} crack pixels",
                                                fs::path(model_path).filename().string(), kfs.size(), used_downscale,
+                                               cascade_total.tiles > 0
+                                                   ? fmt::format("; cascade: {} of {} fine tiles", cascade_total.fine_tiles,
+                                                                 cascade_total.tiles)
+                                                   : std::string(),
                                                crack_px)}};
 #else
   throw std::runtime_error(
