@@ -21,7 +21,7 @@ namespace {
 
 struct OdometryArgs {
   std::string recording, calib, out, config, map_format = "pcd", trajectory, tum_order = "xyzw";
-  bool json = false, no_dense = false;
+  bool json = false, no_dense = false, no_camera = false;
 };
 
 io::TumOrder order(const std::string& s) { return s == "wxyz" ? io::TumOrder::kWxyz : io::TumOrder::kXyzw; }
@@ -35,6 +35,8 @@ void runOdometryCommand(const OdometryArgs& a) {
   if (!a.config.empty()) o.lio = lio::loadLioOptions(a.config, o.lio);
   if (a.no_dense) o.lio.keep_dense_points = false;
   o.imu_acc_in_g = calib.imu_acc_in_g;
+  if (a.no_camera) o.lio.visual_aid = false;
+  o.camera = calib;  // the camera aid reads the images (odometry option visual_aid)
   if (!a.trajectory.empty()) o.trajectory = io::readTum(a.trajectory, order(a.tum_order));
   spdlog::info("{} {}", o.trajectory.empty() ? "odometry on" : "mapping with the handed-in trajectory:", a.recording);
   // The dense map goes to disk scan by scan: a long recording's map is never held.
@@ -106,6 +108,7 @@ void addOdometryCommand(CLI::App& app) {
       ->check(CLI::IsMember({"pcd", "ply"}))
       ->capture_default_str();
   odo->add_flag("--no-dense", a->no_dense, "do not collect / write the dense map");
+  odo->add_flag("--no-camera", a->no_camera, "LiDAR and IMU only: no camera aid along the LiDAR's degenerate directions (= visual_aid: false)");
   odo->add_flag("--json", a->json, "print the run summary as JSON");
   odo->callback([a] { runOdometryCommand(*a); });
 }

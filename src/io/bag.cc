@@ -548,14 +548,18 @@ ReadReport streamBag(const std::string& path, const RecordingHandlers& handlers,
       // lists the topic read).
       if (types.count(alt)) image_topic = alt;
     }
-    require(image_topic, {"sensor_msgs/Image", "sensor_msgs/CompressedImage"});
+    if (o.images_optional && !types.count(image_topic))
+      image_topic.clear();  // no images: read the rest
+    else
+      require(image_topic, {"sensor_msgs/Image", "sensor_msgs/CompressedImage"});
   }
   // A kind without a handler is not read (the keyframe and fusion passes want only the images).
   std::vector<std::string> topics;
   if (handlers.on_scan) topics.push_back(o.topics.lidar);
   if (handlers.on_imu) topics.push_back(o.topics.imu);
-  if (o.read_images && handlers.on_image) topics.push_back(image_topic);
-  const bool compressed = o.read_images && types[image_topic] == "sensor_msgs/CompressedImage";
+  const bool with_images = o.read_images && !image_topic.empty();
+  if (with_images && handlers.on_image) topics.push_back(image_topic);
+  const bool compressed = with_images && types[image_topic] == "sensor_msgs/CompressedImage";
 
   StampOrderer scans(o.topics.lidar, reorder_window, &report.skipped_scans, &rep);
   StampOrderer imus(o.topics.imu, reorder_window, &report.skipped_imu, &rep);
@@ -674,9 +678,7 @@ ReadReport streamBag(const std::string& path, const RecordingHandlers& handlers,
         unreadable(mi, e.what());
       }
     }
-    scans.flush();
-    imus.flush();
-    images.flush();
+    flushInTimeOrder({&scans, &imus, &images});
   } catch (const rosbag::BagException& e) {
     throw std::runtime_error(path + ": bag read failed (truncated?): " + e.what());
   }

@@ -227,7 +227,8 @@ ReadReport streamFolder(const std::string& dir, const RecordingHandlers& handler
   };
   need(lidar_dir, true);
   need(imu_csv, false);
-  if (options.read_images) need(images_dir, true);
+  const bool with_images = options.read_images && !(options.images_optional && !fs::is_directory(images_dir, ec));
+  if (with_images) need(images_dir, true);
 
   constexpr TimeNs kAll = std::numeric_limits<TimeNs>::max() / 4;
   StampOrderer scans("lidar/", kAll, &report.skipped_scans, &rep);
@@ -362,7 +363,7 @@ ReadReport streamFolder(const std::string& dir, const RecordingHandlers& handler
   }
 
   // Images: <seconds with 6 decimals>.jpg|png (stamp precision 1 us).
-  if (options.read_images && handlers.on_image) {
+  if (with_images && handlers.on_image) {
     for (const auto& e : sortedEntries(images_dir, false)) {
       const std::string file = e.string();
       const std::string ext = extensionOf(file);
@@ -390,9 +391,7 @@ ReadReport streamFolder(const std::string& dir, const RecordingHandlers& handler
       });
     }
   }
-  scans.flush();
-  imus.flush();
-  images.flush();
+  flushInTimeOrder({&scans, &imus, &images});
   rep.finish();
   return report;
 }

@@ -78,6 +78,16 @@ void StampOrderer::flush() {
   while (!heap_.empty()) popOne();
 }
 
+void flushInTimeOrder(std::initializer_list<StampOrderer*> orderers) {
+  for (;;) {
+    StampOrderer* next = nullptr;
+    for (StampOrderer* o : orderers)
+      if (!o->empty() && (!next || o->nextStamp() < next->nextStamp())) next = o;
+    if (!next) return;
+    next->deliverNext();
+  }
+}
+
 std::string encodingFor(const cv::Mat& image, const std::string& requested, TimeNs stamp) {
   const int t = image.type();
   std::string enc = requested;

@@ -20,6 +20,9 @@ struct RecordingTopics {
 struct ReadOptions {
   RecordingTopics topics;
   bool read_images = true;
+  /// With read_images: a recording without an image topic (or images/ folder) is read without
+  /// images instead of refused (the odometry's camera aid uses them where they exist).
+  bool images_optional = false;
   bool imu_acc_in_g = false;  ///< multiply accelerations by 9.80665
   /// Point time fields tried in order: Hesai "timestamp" (absolute s), Velodyne "time" (rel. s),
   /// Ouster "t" (rel. ns). See docs/formats.md.

@@ -2,6 +2,7 @@
 // Internal: pieces shared by the bag and folder readers/writers. Not part of the io API.
 #include <cstdint>
 #include <functional>
+#include <initializer_list>
 #include <map>
 #include <queue>
 #include <string>
@@ -43,6 +44,9 @@ class StampOrderer {
   void push(TimeNs stamp, Deliver deliver);
   void flush();
   std::size_t delivered() const { return delivered_; }
+  bool empty() const { return heap_.empty(); }
+  TimeNs nextStamp() const { return heap_.top().stamp; }  ///< only when !empty()
+  void deliverNext() { popOne(); }
 
  private:
   struct Item {
@@ -64,6 +68,10 @@ class StampOrderer {
   bool reversed_warned_ = false;
   std::size_t delivered_ = 0;
 };
+
+/// Flushes several orderers together, in the time order of their items (a folder recording's
+/// kinds are read one after the other; the odometry's camera aid needs the images among the scans).
+void flushInTimeOrder(std::initializer_list<StampOrderer*> orderers);
 
 /// ROS image encodings (sensor_msgs/image_encodings.h names).
 /// cv::Mat type -> encoding ("" = auto: mono8, bgr8, mono16, bgr16). Throws naming the stamp

@@ -91,6 +91,16 @@ LidarInertialOdometry::LidarInertialOdometry(const LioOptions& options, const Po
   x_.t_il = T_imu_lidar.translation();
 }
 
+void LidarInertialOdometry::setCamera(const CameraModel& camera, const Pose& T_imu_camera, double camera_time_offset_s) {
+  report_.camera_given = true;
+  if (!o_.visual_aid) return;
+  visual_ = std::make_unique<VisualTracker>(o_, camera, T_imu_camera, camera_time_offset_s);
+}
+
+void LidarInertialOdometry::addImage(const ImageFrame& frame) {
+  if (visual_) visual_->addImage(frame);
+}
+
 void LidarInertialOdometry::addImu(const ImuSample& s) {
   if (!imu_.empty() && s.t <= imu_.back().t) {
     ++report_.imu_out_of_order;
@@ -280,6 +290,7 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
 
   // --- forward propagation to the scan end, keeping the pieces for the backward pass
   const double t_start = t_state_;
+  const Pose T_start = x_.T_world_imu();
   std::vector<Segment> segs;
   std::vector<std::pair<double, Pose>> poses;
   if (!have_prev_scan_) poses.emplace_back(t_state_, x_.T_world_imu());
@@ -342,17 +353,50 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
 
   const Pose T_prior = x_.T_world_imu();
   st.stationary = o_.zupt_sigma_m_s > 0 && stillBetween(t_start, t_max);
+
+  // --- camera aid: the image of this scan's interval, its camera pose relative to the scan end
+  // from the IMU propagation, and its matches with the anchored previous image.
+  std::optional<VisualFrame> vframe;
+  VisualTerm vterm;
+  if (visual_) {
+    vframe = visual_->takeFrame(t_origin_ + fromSeconds(t_start), st.end_time);
+    if (vframe) {
+      const double t_img = rel(vframe->t_imu);
+      Pose T_img = T_start;  // the propagated pose at the image time (prior)
+      double t_prev = t_start;
+      for (const auto& [t, T] : poses) {
+        if (t >= t_img) {
+          const double a = t > t_prev ? (t_img - t_prev) / (t - t_prev) : 1.0;
+          T_img = interpolatePose(T_img, T, std::clamp(a, 0.0, 1.0));
+          break;
+        }
+        T_img = T;
+        t_prev = t;
+      }
+      vterm.T_imu_end_camera = T_prior.inverse() * T_img * visual_->T_imu_camera();
+      if (!map_.empty()) vterm.obs = visual_->match(*vframe, T_prior * vterm.T_imu_end_camera);
+      st.visual_inliers = static_cast<int>(vterm.obs.size());
+    }
+  }
   if (map_.empty()) {
     st.status = ScanStatus::kMapInit;
     st.quality_reasons |= kReasonMapInit;
   } else {
     st.status = ScanStatus::kUpdated;
-    update(upd, st, st.stationary);
+    update(upd, st, st.stationary, vterm.obs.empty() ? nullptr : &vterm);
+    if (st.visual_used) ++report_.visual.updates;
     if (st.status == ScanStatus::kUpdated) ++report_.scans_updated;
     if (st.status == ScanStatus::kNoUpdate) ++report_.scans_no_update;
     if (st.degenerate) ++report_.scans_degenerate;
   }
   assessQuality(st);
+  if (vframe) {
+    // The image's corners get depth from this scan's points, placed with the posterior.
+    const Pose T_camera_lidar = vterm.T_imu_end_camera.inverse() * x_.T_imu_lidar();
+    std::vector<Vec3> pc(pts.size());
+    for (std::size_t i = 0; i < pts.size(); ++i) pc[i] = T_camera_lidar * pts[i];
+    visual_->anchor(std::move(*vframe), x_.T_world_imu() * vterm.T_imu_end_camera, pc);
+  }
 
   // --- map insertion with the posterior. Map hygiene: a suspect or lost pose would lay down a
   // displaced copy of the surfaces that later scans then match (a ghost that captures the
@@ -430,6 +474,11 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   report_.total_time_s += st.time_ms * 1e-3;
   report_.total_cpu_s += st.cpu_ms * 1e-3;
   recordQuality(st);
+  if (visual_) {  // the tracker's counts, and the updates counted here
+    const std::size_t updates = report_.visual.updates;
+    report_.visual = visual_->stats();
+    report_.visual.updates = updates;
+  }
   last_quality_bad_ = st.quality != ScanQuality::kGood;
   return out;
 }
@@ -518,7 +567,38 @@ void LidarInertialOdometry::recordQuality(const ScanStats& st) {
   }
 }
 
-void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st, bool zupt) {
+void LidarInertialOdometry::visualNormalEquations(const VisualTerm& v, const NavState& x,
+                                                  Eigen::Matrix<double, 6, 6>& HtH,
+                                                  Eigen::Matrix<double, 6, 1>& Htz) const {
+  // r = f (pi(X_c) - x_obs), X_c = R_a^T (R^T (X_w - p) - t_a) with (R_a, t_a) = T_imu_end_camera;
+  // right perturbation R Exp(dtheta): dX_i/dtheta = [X_i]x, dX_i/dp = -R^T. Weighted by
+  // 1/sigma^2 and a Huber weight, in the feature image's pixels.
+  HtH.setZero();
+  Htz.setZero();
+  const double f = visual_->focal() * std::min(1.0, o_.visual_image_width_px / visual_->camera().width);
+  const double w0 = 1.0 / (o_.visual_sigma_px * o_.visual_sigma_px);
+  const Mat3 RaT = v.T_imu_end_camera.rotation().transpose();
+  const Vec3 ta = v.T_imu_end_camera.translation();
+  const Mat3 RT = x.R.transpose();
+  for (const VisualObservation& ob : v.obs) {
+    const Vec3 Xi = RT * (ob.p_world - x.p);
+    const Vec3 Xc = RaT * (Xi - ta);
+    if (Xc.z() < 0.05) continue;
+    const double iz = 1.0 / Xc.z();
+    const Vec2 r = f * (Vec2(Xc.x() * iz, Xc.y() * iz) - ob.xn);
+    Eigen::Matrix<double, 2, 3> Jp;
+    Jp << f * iz, 0, -f * Xc.x() * iz * iz, 0, f * iz, -f * Xc.y() * iz * iz;
+    Eigen::Matrix<double, 2, 6> H;
+    H.leftCols<3>() = Jp * RaT * skew(Xi);
+    H.rightCols<3>() = -Jp * RaT * RT;
+    const double e = r.norm();
+    const double w = w0 * (e <= o_.visual_huber_px ? 1.0 : o_.visual_huber_px / e);
+    HtH.noalias() += w * H.transpose() * H;
+    Htz.noalias() += w * H.transpose() * r;
+  }
+}
+
+void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st, bool zupt, const VisualTerm* visual) {
   const int N = dim_;
   const std::size_t n = pts.size();
   const NavState x_prior = x_;
@@ -643,6 +723,25 @@ void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st, 
         Qt.topLeftCorner<6, 6>() = Q6;
         HtH = Qt * HtH * Qt.transpose();
         Htz = Qt * Htz;
+        // Where the LiDAR cannot see a translation (along a wall, a tunnel, a soffit: the
+        // accelerometer's double integral drifts there by centimetres within seconds), the
+        // camera's residuals join the update, on the whole pose (a camera-LiDAR-inertial update).
+        // A degeneracy that is mostly a rotation (about the axis of a column or pier, coupled
+        // with the tangential translation) is left to the gyro, which holds it: the camera's
+        // few tracks on a curved member only disturbed it there (lio_scene_bench pier, column).
+        bool translational = false;
+        for (int k = 0; k < 6; ++k)
+          if (es.eigenvalues()(k) < o_.degeneracy_min_eig &&
+              es.eigenvectors().col(k).head<3>().squaredNorm() < o_.visual_max_rotation_share)
+            translational = true;
+        if (visual && translational) {
+          Eigen::Matrix<double, 6, 6> VtV;
+          Eigen::Matrix<double, 6, 1> Vtz;
+          visualNormalEquations(*visual, xk, VtV, Vtz);
+          HtH.topLeftCorner<6, 6>() += sigma2 * VtV;
+          Htz.head<6>() += sigma2 * Vtz;
+          st.visual_used = true;
+        }
       }
     }
 
@@ -755,7 +854,50 @@ void addRunWarnings(RunReport& r) {
 OdometryRun::OdometryRun(const LioOptions& options, const Pose& T_imu_lidar, DenseSink sink)
     : lio_(options, T_imu_lidar), sink_(std::move(sink)) {}
 
+void OdometryRun::setCamera(const CameraModel& camera, const Pose& T_imu_camera, double camera_time_offset_s) {
+  lio_.setCamera(camera, T_imu_camera, camera_time_offset_s);
+  defer_ = lio_.usesCamera();
+  camera_time_offset_s_ = camera_time_offset_s;
+}
+
+namespace {
+// [ns, IMU clock] the scan's last point time.
+TimeNs scanEnd(const LidarScan& scan, double lidar_time_offset_s) {
+  float last = 0;
+  if (scan.has_point_times)
+    for (const auto& p : scan.points) last = std::max(last, p.time_offset);
+  return scan.stamp + fromSeconds(static_cast<double>(last) - lidar_time_offset_s);
+}
+}  // namespace
+
+void OdometryRun::addImage(const ImageFrame& frame) {
+  lio_.addImage(frame);
+  // The scans whose interval ends before this image are complete: their images have come.
+  const TimeNs t = frame.stamp + fromSeconds(camera_time_offset_s_);
+  while (!pending_.empty() && pending_.front().second < t) {
+    process(pending_.front().first);
+    pending_.pop_front();
+  }
+}
+
 void OdometryRun::addScan(const LidarScan& scan) {
+  if (!defer_) {
+    process(scan);
+    return;
+  }
+  // The reader delivers each kind through its own reordering window, so the images of a scan's
+  // interval may come after later scans: scans wait for an image after their end, for at most
+  // kMaxDefer (then the interval has no image).
+  constexpr TimeNs kMaxDefer = 5 * kNsPerSecond;
+  const TimeNs end = scanEnd(scan, lio_.options().lidar_time_offset_s);
+  pending_.emplace_back(scan, end);
+  while (!pending_.empty() && end - pending_.front().second > kMaxDefer) {
+    process(pending_.front().first);
+    pending_.pop_front();
+  }
+}
+
+void OdometryRun::process(const LidarScan& scan) {
   const std::size_t i = index_++;
   ScanOutput out = lio_.processScan(scan, i);
   res_.scans.push_back(out.stats);
@@ -772,6 +914,8 @@ void OdometryRun::addScan(const LidarScan& scan) {
 }
 
 OdometryResult OdometryRun::finish() {
+  for (const auto& [scan, end] : pending_) process(scan);
+  pending_.clear();
   res_.imu_trajectory = Trajectory(std::move(imu_poses_));
   res_.lidar_trajectory = Trajectory(std::move(lidar_poses_));
   res_.report = lio_.report();

@@ -6,7 +6,10 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <deque>
 #include <functional>
+#include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -17,6 +20,7 @@
 #include "lio/options.h"
 #include "lio/plane.h"
 #include "lio/state.h"
+#include "lio/visual_aid.h"
 #include "lio/voxel_map.h"
 
 namespace crackscan::lio {
@@ -94,6 +98,8 @@ struct ScanStats {
   double correction_mahalanobis = 0;   ///< sqrt(d^T P_prior^-1 d), d = posterior [-] prior (pose block)
   bool stationary = false;             ///< IMU still over the scan: zero-velocity update applied
   bool map_inserted = false;           ///< the scan's points went into the map
+  int visual_inliers = 0;              ///< camera matches of an image in this scan (0: none)
+  bool visual_used = false;            ///< they constrained the update's degenerate directions
 };
 
 /// Undistorted points of one scan in the world frame (for the dense map).
@@ -150,6 +156,8 @@ struct RunReport {
   double total_time_s = 0;       ///< [s] processing wall time
   double total_cpu_s = 0;        ///< [s] process CPU time (all threads)
   double data_duration_s = 0;    ///< [s] covered by the processed scans
+  bool camera_given = false;     ///< images were given to the odometry (the camera aid)
+  VisualAidStats visual;         ///< what the camera aid did
 };
 
 class LidarInertialOdometry {
@@ -159,6 +167,12 @@ class LidarInertialOdometry {
 
   /// IMU samples must arrive in time order; older or duplicate ones are dropped and counted.
   void addImu(const ImuSample& sample);
+  /// Turns on the camera aid (LioOptions::visual_*; lio/visual_aid.h); without LioOptions::
+  /// visual_aid the images are ignored. T_imu_camera: p_imu = T p_camera; t_imu = t_camera + offset.
+  void setCamera(const CameraModel& camera, const Pose& T_imu_camera, double camera_time_offset_s);
+  /// An image for the camera aid; it must arrive before the scan whose interval holds its time.
+  void addImage(const ImageFrame& frame);
+  bool usesCamera() const { return visual_ != nullptr; }
   /// Processes a scan. The IMU samples up to the scan's last point time must have been added
   /// (otherwise kSkippedAfterImu). Scans must come in time order.
   ScanOutput processScan(const LidarScan& scan, std::size_t index = 0);
@@ -182,7 +196,17 @@ class LidarInertialOdometry {
   void recordQuality(const ScanStats& st);
   void propagateTo(double t, ScanStats& stats, std::vector<Segment>* segs,
                    std::vector<std::pair<double, Pose>>* poses);
-  void update(const std::vector<Vec3>& pts_lidar, ScanStats& stats, bool zupt);
+  /// Camera residuals of one image in the update: matches, and the camera in the IMU frame at
+  /// the scan end (T_imu_end_camera = the IMU motion from the scan end to the image time, then
+  /// T_imu_camera).
+  struct VisualTerm {
+    std::vector<VisualObservation> obs;
+    Pose T_imu_end_camera = Pose::Identity();
+  };
+  void update(const std::vector<Vec3>& pts_lidar, ScanStats& stats, bool zupt, const VisualTerm* visual = nullptr);
+  /// Normal equations (H^T W H, H^T W r) of the camera residuals over the pose error (rot, pos).
+  void visualNormalEquations(const VisualTerm& v, const NavState& x, Eigen::Matrix<double, 6, 6>& HtH,
+                             Eigen::Matrix<double, 6, 1>& Htz) const;
   double rel(TimeNs t) const { return toSeconds(t - t_origin_); }
 
   LioOptions o_;
@@ -213,6 +237,7 @@ class LidarInertialOdometry {
   std::vector<float> buf_intens_;
   std::vector<Plane> buf_planes_;
   std::vector<char> buf_has_plane_;
+  std::unique_ptr<VisualTracker> visual_;
 };
 
 /// Appends the run-level warnings (skipped scans, IMU gaps, ill-conditioned updates) to r.warnings.
@@ -239,12 +264,21 @@ class OdometryRun {
  public:
   OdometryRun(const LioOptions& options, const Pose& T_imu_lidar, DenseSink sink = {});
   void addImu(const ImuSample& sample) { lio_.addImu(sample); }
+  /// The camera aid (LidarInertialOdometry::setCamera). Then a scan is processed once an image
+  /// later than its end has come (or 5 s of later scans, or at finish), so that the image of its
+  /// interval is there.
+  void setCamera(const CameraModel& camera, const Pose& T_imu_camera, double camera_time_offset_s);
+  void addImage(const ImageFrame& frame);
   void addScan(const LidarScan& scan);
   std::size_t scans() const { return index_; }
   OdometryResult finish();
 
  private:
+  void process(const LidarScan& scan);
   LidarInertialOdometry lio_;
+  bool defer_ = false;
+  double camera_time_offset_s_ = 0;
+  std::deque<std::pair<LidarScan, TimeNs>> pending_;  ///< scans waiting for their image, with their end [ns, IMU clock]
   DenseSink sink_;
   OdometryResult res_;
   std::vector<StampedPose> imu_poses_, lidar_poses_;

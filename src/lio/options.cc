@@ -77,6 +77,20 @@ void LioOptions::check() const {
   require(extrinsic_rot_sigma_deg > 0, "extrinsic_rot_sigma_deg", "must be > 0 [deg]");
   require(extrinsic_trans_sigma_m > 0, "extrinsic_trans_sigma_m", "must be > 0 [m]");
   require(dense_stride >= 1, "dense_stride", "must be >= 1");
+  require(visual_image_width_px >= 64, "visual_image_width_px", "must be >= 64 [px]");
+  require(visual_max_features >= 10, "visual_max_features", "must be >= 10");
+  require(visual_window_px >= 5 && visual_window_px % 2 == 1, "visual_window_px", "must be odd and >= 5 [px]");
+  require(visual_pyramid_levels >= 0 && visual_pyramid_levels <= 6, "visual_pyramid_levels", "must be in [0, 6]");
+  require(visual_fb_max_px > 0, "visual_fb_max_px", "must be > 0 [px]");
+  require(visual_ransac_px > 0, "visual_ransac_px", "must be > 0 [px]");
+  require(visual_sigma_px > 0, "visual_sigma_px", "must be > 0 [px]");
+  require(visual_huber_px > 0, "visual_huber_px", "must be > 0 [px]");
+  require(visual_min_inliers >= 6, "visual_min_inliers", "must be >= 6");
+  require(visual_max_rotation_deg > 0, "visual_max_rotation_deg", "must be > 0 [deg]");
+  require(visual_depth_radius_px > 0, "visual_depth_radius_px", "must be > 0 [px]");
+  require(visual_depth_max_rms_m > 0, "visual_depth_max_rms_m", "must be > 0 [m]");
+  require(visual_max_rotation_share >= 0 && visual_max_rotation_share <= 1, "visual_max_rotation_share", "must be in [0, 1]");
+  require(visual_max_anchor_age_s > 0, "visual_max_anchor_age_s", "must be > 0 [s]");
 }
 
 LioOptions closeRangeOptions() {

@@ -118,6 +118,26 @@ struct LioOptions {
   double extrinsic_rot_sigma_deg = 1.0;  ///< [deg] prior sigma
   double extrinsic_trans_sigma_m = 0.02; ///< [m] prior sigma
 
+  // --- camera aid along the LiDAR's degenerate directions (lio/visual_aid.h); used when the
+  // recording's images are given to the odometry
+  bool visual_aid = true;              ///< use the images where the LiDAR cannot see a translation
+  /// A degenerate direction (scaled eigenvector of the LiDAR information) whose rotation part has
+  /// at least this share is a rotation, carried by the gyro; the camera joins only for the others.
+  double visual_max_rotation_share = 0.5;
+  double visual_image_width_px = 1024; ///< [px] width of the reduced grey image the features come from
+  int visual_max_features = 600;       ///< corners tracked per image (Shi-Tomasi)
+  int visual_window_px = 31;           ///< [px of the feature image] Lucas-Kanade window
+  int visual_pyramid_levels = 3;       ///< Lucas-Kanade pyramid levels above the image
+  double visual_fb_max_px = 0.5;       ///< [px of the feature image] forward-backward tracking disagreement allowed
+  double visual_ransac_px = 3.0;       ///< [px of the feature image] PnP-RANSAC inlier threshold
+  double visual_sigma_px = 1.0;        ///< [px of the feature image] 1-sigma reprojection noise
+  double visual_huber_px = 2.0;        ///< [px of the feature image] Huber threshold of the residuals
+  int visual_min_inliers = 15;         ///< fewer PnP inliers (or anchored points): no visual residuals
+  double visual_max_rotation_deg = 3.0;///< [deg] PnP rotation farther from the prediction: matches rejected
+  double visual_depth_radius_px = 24;  ///< [px of the feature image] LiDAR points this close to a feature fit its plane
+  double visual_depth_max_rms_m = 0.01;///< [m] flatness of that plane
+  double visual_max_anchor_age_s = 3.0;///< [s] an anchor older than this is replaced even by a poorly anchored image
+
   // --- outputs
   bool keep_dense_points = true;  ///< collect every undistorted point in the world frame
   int dense_stride = 1;           ///< keep every n-th dense point (1 = all)
@@ -189,6 +209,21 @@ void visitFields(LioOptions& o, V& v) {
   v("estimate_extrinsic", o.estimate_extrinsic, "estimate T_imu_lidar online");
   v("extrinsic_rot_sigma_deg", o.extrinsic_rot_sigma_deg, "[deg]");
   v("extrinsic_trans_sigma_m", o.extrinsic_trans_sigma_m, "[m]");
+  v("visual_aid", o.visual_aid, "camera aid where the LiDAR cannot see a translation (when images are given)");
+  v("visual_max_rotation_share", o.visual_max_rotation_share, "degenerate directions with this rotation share are left to the gyro");
+  v("visual_image_width_px", o.visual_image_width_px, "[px] width of the reduced image the features come from");
+  v("visual_max_features", o.visual_max_features, "corners tracked per image");
+  v("visual_window_px", o.visual_window_px, "[px of the feature image] Lucas-Kanade window");
+  v("visual_pyramid_levels", o.visual_pyramid_levels, "Lucas-Kanade pyramid levels");
+  v("visual_fb_max_px", o.visual_fb_max_px, "[px of the feature image] forward-backward tracking check");
+  v("visual_ransac_px", o.visual_ransac_px, "[px of the feature image] PnP-RANSAC inlier threshold");
+  v("visual_sigma_px", o.visual_sigma_px, "[px of the feature image] reprojection noise");
+  v("visual_huber_px", o.visual_huber_px, "[px of the feature image] Huber threshold");
+  v("visual_min_inliers", o.visual_min_inliers, "fewer inliers: no visual residuals");
+  v("visual_max_rotation_deg", o.visual_max_rotation_deg, "[deg] PnP rotation this far from the prediction: rejected");
+  v("visual_depth_radius_px", o.visual_depth_radius_px, "[px of the feature image] LiDAR points this close fit the feature's plane");
+  v("visual_depth_max_rms_m", o.visual_depth_max_rms_m, "[m] flatness of that plane");
+  v("visual_max_anchor_age_s", o.visual_max_anchor_age_s, "[s] older anchors are replaced by any image");
   v("keep_dense_points", o.keep_dense_points, "collect the dense map (needed by cleaning)");
   v("dense_stride", o.dense_stride, "keep every n-th dense point");
 }

@@ -19,7 +19,7 @@ void writeScanStatsCsv(const std::string& path, const std::vector<ScanStats>& sc
           "converged,residual_rms_m,time_ms,cpu_ms,eig0,eig1,eig2,eig3,eig4,eig5,normal_eig0,normal_eig1,"
           "normal_eig2,degenerate,imu_samples,imu_gap,max_imu_step_s,has_point_times,map_points,prep_ms,"
           "downsample_ms,update_ms,insert_ms,dense_ms,quality,quality_reasons,degenerate_dims,matched_fraction,"
-          "correction_mahalanobis,stationary,map_inserted,position_sigma_m\n";
+          "correction_mahalanobis,stationary,map_inserted,position_sigma_m,visual_inliers,visual_used\n";
     os << std::setprecision(12);
     for (const auto& s : scans) {
       os << s.index << ',' << toSeconds(s.stamp) << ',' << toSeconds(s.end_time) << ',' << toString(s.status) << ','
@@ -33,7 +33,7 @@ void writeScanStatsCsv(const std::string& path, const std::vector<ScanStats>& sc
          << ',' << s.update_ms << ',' << s.insert_ms << ',' << s.dense_ms << ',' << toString(s.quality) << ','
          << qualityReasonsString(s.quality_reasons) << ',' << s.degenerate_dims << ',' << s.matched_fraction << ','
          << s.correction_mahalanobis << ',' << int(s.stationary) << ',' << int(s.map_inserted) << ','
-         << s.position_sigma_m << '\n';
+         << s.position_sigma_m << ',' << s.visual_inliers << ',' << int(s.visual_used) << '\n';
     }
   });
 }
@@ -69,7 +69,9 @@ nlohmann::json toJson(const ScanStats& s) {
           {"correction_mahalanobis", s.correction_mahalanobis},
           {"position_sigma_m", s.position_sigma_m},
           {"stationary", s.stationary},
-          {"map_inserted", s.map_inserted}};
+          {"map_inserted", s.map_inserted},
+          {"visual_inliers", s.visual_inliers},
+          {"visual_used", s.visual_used}};
 }
 
 nlohmann::json qualityJson(const RunReport& r) {
@@ -93,6 +95,17 @@ nlohmann::json qualityJson(const RunReport& r) {
           {"scans_not_inserted", r.scans_not_inserted},
           {"init", {{"still_s", r.init.still_s}, {"used_s", r.init.used_s}, {"moving", r.init.moving}}},
           {"bad_intervals", iv}};
+}
+
+nlohmann::json visualJson(const RunReport& r) {
+  const VisualAidStats& v = r.visual;
+  return {{"camera_given", r.camera_given},
+          {"images", v.images},
+          {"images_without_scan", v.images_no_scan},
+          {"matched_images", v.matched_images},
+          {"anchored_images", v.anchored_images},
+          {"mean_inliers", v.mean_inliers},
+          {"updates", v.updates}};
 }
 
 nlohmann::json toJson(const RunReport& r) {
@@ -128,6 +141,7 @@ nlohmann::json toJson(const RunReport& r) {
           {"points_outside_trajectory", r.points_outside_trajectory},
           {"local_map_evictions", r.local_map_evictions},
           {"quality", qualityJson(r)},
+          {"camera_aid", visualJson(r)},
           {"warnings", r.warnings},
           {"total_time_s", r.total_time_s},
           {"total_cpu_s", r.total_cpu_s},

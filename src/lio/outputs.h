@@ -24,6 +24,9 @@ nlohmann::json toJson(const RunReport& r);
 ///  the first IMU sample), "first_scan", "last_scan", "scans", "worst", "reasons"}]}.
 /// Also inside toJson(RunReport) as "quality".
 nlohmann::json qualityJson(const RunReport& r);
+/// What the camera aid did: {"camera_given", "images", "images_without_scan", "matched_images",
+/// "anchored_images", "mean_inliers", "updates"} (also inside toJson(RunReport) as "camera_aid").
+nlohmann::json visualJson(const RunReport& r);
 void writeScanStatsJson(const std::string& path, const OdometryResult& result);
 
 /// The dense map as an io::PointCloud: xyz (world), intensity (float32), time (float64, absolute

@@ -94,6 +94,12 @@ RecordingOdometry runRecordingOdometry(const std::string& recording, const Pose&
     streamScans(run);
   } else {
     OdometryRun run(o.lio, T_imu_lidar, o.dense_sink);
+    if (o.camera && o.lio.visual_aid) {
+      run.setCamera(o.camera->camera, o.camera->T_imu_camera(), o.camera->camera_time_offset);
+      ro.read_images = true;
+      ro.images_optional = true;  // a LiDAR-IMU recording runs without the aid
+      h.on_image = [&](const ImageFrame& f) { run.addImage(f); };
+    }
     for (const auto& s : imu) run.addImu(s);
     imu = {};
     streamScans(run);

@@ -1,16 +1,20 @@
 #pragma once
 // The odometry step over a recording file, as `crackscan odometry` and the pipeline's odometry
 // stage run it: the filter (OdometryRun) or, with a handed-in trajectory, the map built with it
-// (TrajectoryMapRun). No images are read.
+// (TrajectoryMapRun).
 //
 // Two passes over the file: first the IMU, all of it, because the filter's initialisation looks
 // for the longest still interval in the IMU it has been given (up to init_max_duration_s; a run
 // that started as soon as init_duration_s had arrived would start from a shorter one); then the
 // LiDAR scans streamed one at a time (io::streamRecording, reordered within 2 s), so that a
 // recording larger than memory can be processed. With a dense sink the map points are not held
-// either. One implementation keeps the command and the pipeline equal.
+// either. One implementation keeps the command and the pipeline equal. With a camera given, the
+// scan pass also reads the images for the odometry's camera aid (lio/visual_aid.h).
 #include <string>
 
+#include <optional>
+
+#include "core/calibration.h"
 #include "core/pose.h"
 #include "core/progress.h"
 #include "io/recording.h"
@@ -28,6 +32,10 @@ struct RecordingOdometryOptions {
   /// Where each scan's dense points go (e.g. a voxel accumulator or lio::DenseMapWriter); empty:
   /// into RecordingOdometry::odometry.dense.
   DenseSink dense_sink;
+  /// The rig's camera for the camera aid (LioOptions::visual_aid; its camera model, T_imu_camera
+  /// and time offset): the images are read in the scan pass. Empty, a handed-in trajectory or
+  /// visual_aid off: no images are read.
+  std::optional<Calibration> camera;
 };
 
 struct RecordingOdometry {

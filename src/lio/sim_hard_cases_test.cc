@@ -74,6 +74,46 @@ TEST(SimHardCases, SingleWallWithGroundIsFlagged) {
   EXPECT_LT(r.max_err_m, 0.10);
 }
 
+// The same wall with the camera (2 Hz, 819 px): the camera aid fills the direction along the
+// wall (12 s, LiDAR and IMU alone: 307 mm raw ATE, 660 mm at the end; with the camera 1.2 mm).
+TEST(SimHardCases, SingleWallWithGroundIsHeldByTheCamera) {
+  simcases::SimCase c = simcases::makeCase("wall", 12.0);
+  const SimCaseResult blind = run(c);
+  c.camera_rate_hz = 2.0;
+  const SimCaseResult r = run(c);
+  const VisualAidStats& v = r.res.report.visual;
+  std::printf("camera aid: %zu images, %zu matched (%.0f inliers), %zu updates\n", v.images, v.matched_images,
+              v.mean_inliers, v.updates);
+  EXPECT_GT(blind.eval.ate_raw.rmse_m, 0.1);
+  EXPECT_GE(v.updates, 18u);
+  EXPECT_LT(r.eval.ate_raw.rmse_m, 0.005);
+  EXPECT_LT(r.max_err_m, 0.01);
+  EXPECT_EQ(countQuality(r, ScanQuality::kSuspect), 0u);  // the position stays certain
+}
+
+// Inside the tunnel lining with the camera: 12 s, 247 mm raw ATE without, 2.1 mm with it.
+TEST(SimHardCases, TunnelLiningIsHeldByTheCamera) {
+  simcases::SimCase c = simcases::makeCase("tunnel", 12.0);
+  c.camera_rate_hz = 2.0;
+  const SimCaseResult r = run(c);
+  EXPECT_GE(r.res.report.visual.updates, 18u);
+  EXPECT_LT(r.eval.ate_raw.rmse_m, 0.005);
+  EXPECT_LT(r.max_err_m, 0.01);
+}
+
+// On the pier the LiDAR's weak direction is a rotation about the member's axis, which the gyro
+// holds: the camera is not used there and the trajectory is the LiDAR-IMU one.
+TEST(SimHardCases, PierRotationalDegeneracyIsLeftToTheGyro) {
+  simcases::SimCase c = simcases::makeCase("pier", 6.0);
+  const SimCaseResult blind = run(c);
+  c.camera_rate_hz = 2.0;
+  const SimCaseResult r = run(c);
+  EXPECT_GT(r.res.report.visual.images, 10u);
+  EXPECT_EQ(r.res.report.visual.updates, 0u);
+  ASSERT_EQ(r.err_m.size(), blind.err_m.size());
+  for (std::size_t i = 0; i < r.err_m.size(); ++i) EXPECT_EQ(r.err_m[i], blind.err_m[i]) << i;
+}
+
 // Inside a tunnel lining (a horizontal cylinder, r 2.5 m, with a floor): the translation along the
 // axis is unobservable. The simulator's cylinder raycast returns hits from inside.
 TEST(SimHardCases, TunnelLiningIsFlagged) {

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "sim/motion.h"
+#include "sim/render.h"
 #include "sim/scene.h"
 
 namespace crackscan::lio::simcases {
@@ -107,10 +108,28 @@ SimCaseResult runCase(const SimCase& c, const LioOptions& options) {
 
   LidarInertialOdometry lio(options, T_il);
   for (const auto& s : imu) lio.addImu(s);
+  // Images as the simulator writes them: at (i + 0.5) / rate on the IMU clock, stamped on the
+  // camera clock.
+  std::unique_ptr<sim::Renderer> renderer;
+  const CameraModel cam = rig.calibration.camera.scaled(c.image_scale);
+  if (c.camera_rate_hz > 0) {
+    renderer = std::make_unique<sim::Renderer>(scene, cam, rig, c.spec->light);
+    lio.setCamera(cam, rig.calibration.T_imu_camera(), rig.calibration.camera_time_offset);
+  }
+  int next_image = 0;
   SimCaseResult r;
   std::vector<StampedPose> est;
   const double period = 1.0 / rig.lidar_rate_hz;
   for (int k = 0; (k + 1) * period <= c.duration_s + 1e-9; ++k) {
+    while (renderer && (next_image + 0.5) / c.camera_rate_hz < (k + 1) * period + 1e-9) {
+      const double t = (next_image + 0.5) / c.camera_rate_hz;
+      ImageFrame f;
+      f.stamp = t0 + fromSeconds(t - rig.calibration.camera_time_offset);
+      f.image = renderer->render({traj.T_world_camera(t)}, 300000 + static_cast<std::uint64_t>(next_image)).bgr;
+      lio.addImage(f);
+      ++r.images;
+      ++next_image;
+    }
     LidarScan scan = sim::simulateLidarSweep(scene, traj, rig, k * period, t0, rng);
     if (std::find(c.drop_sweeps.begin(), c.drop_sweeps.end(), k) != c.drop_sweeps.end()) continue;
     if (k == c.dominant_plane_sweep) {

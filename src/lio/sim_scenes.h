@@ -38,6 +38,9 @@ struct SimCase {
   std::vector<int> drop_sweeps;      ///< sweep indices left out of the recording
   int dominant_plane_sweep = -1;     ///< in this sweep keep only `dominant_fraction` ground points
   double dominant_fraction = 0.95;   ///< (the rest of the sweep is thinned to make up 5 %)
+  /// > 0: images are rendered at this rate and given to the odometry's camera aid.
+  double camera_rate_hz = 0.0;
+  double image_scale = 0.2;          ///< of the rig's camera (4096 px wide: 819 px)
 };
 /// spec from sceneYaml(scene, duration_s, static_start_s, loops).
 SimCase makeCase(const std::string& scene, double duration_s, double static_start_s = 2.0, double loops = -1.0);
@@ -55,6 +58,7 @@ struct SimCaseResult {
   /// with the map taken into the scene frame by the true first pose.
   double map_ghost_fraction = 0;
   std::size_t map_points = 0;
+  std::size_t images = 0;            ///< rendered and given to the camera aid
 };
 SimCaseResult runCase(const SimCase& c, const LioOptions& options);
 

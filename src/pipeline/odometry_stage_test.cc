@@ -102,6 +102,44 @@ TEST(OdometryStage, CommandAndPipelineGiveTheSameTrajectory) {
   fs::remove_all(r.dir);
 }
 
+// The camera aid gets each image with the scan whose interval holds it, from a bag (each kind
+// through its own reordering window: images come after later scans) and from a folder (each kind
+// read in turn, delivered in time order); a recording without images runs without the aid.
+TEST(OdometryStage, ImagesReachTheCameraAidWithTheirScans) {
+  const Recorded r = record("images");
+  io::ReadOptions lidar_imu;
+  lidar_imu.read_images = false;
+  io::Recording rec = io::readRecording(r.bag.string(), lidar_imu);
+  ASSERT_FALSE(rec.scans.empty());
+  for (int i = 0; i < 6; ++i) {  // 2 Hz, half-way between sweep ends, as the simulator writes them
+    ImageFrame f;
+    f.stamp = rec.imu.front().t + fromSeconds(0.25 + 0.5 * i);
+    f.image = cv::Mat(480, 640, CV_8UC1, cv::Scalar(100 + 10 * i));
+    rec.images.push_back(f);
+  }
+  const fs::path bag = r.dir / "with_images.bag", folder = r.dir / "with_images";
+  io::writeBag(bag.string(), rec);
+  io::writeFolder(folder.string(), rec);
+  lio::RecordingOdometryOptions o;
+  o.camera = r.calibration;
+  for (const fs::path& p : {bag, folder}) {
+    const lio::RecordingOdometry run = lio::runRecordingOdometry(p.string(), r.calibration.T_imu_lidar, o);
+    const lio::RunReport& rep = run.odometry.report;
+    EXPECT_TRUE(rep.camera_given) << p;
+    EXPECT_EQ(rep.visual.images, 6u) << p;
+    EXPECT_EQ(rep.visual.images_no_scan, 0u) << p;
+  }
+  // No image topic: read without images, and the trajectory is the LiDAR-IMU one.
+  const lio::RecordingOdometry plain = lio::runRecordingOdometry(r.bag.string(), r.calibration.T_imu_lidar, o);
+  EXPECT_EQ(plain.odometry.report.visual.images, 0u);
+  const lio::RecordingOdometry none =
+      lio::runRecordingOdometry(r.bag.string(), r.calibration.T_imu_lidar, lio::RecordingOdometryOptions{});
+  ASSERT_EQ(plain.odometry.lidar_trajectory.size(), none.odometry.lidar_trajectory.size());
+  for (std::size_t i = 0; i < none.odometry.lidar_trajectory.size(); ++i)
+    EXPECT_TRUE(plain.odometry.lidar_trajectory.poses()[i].T.isApprox(none.odometry.lidar_trajectory.poses()[i].T, 0.0));
+  fs::remove_all(r.dir);
+}
+
 TEST(OdometryStage, HandedInTrajectoryIsMappedByTheLioFunction) {
   const Recorded r = record("handin");
   const Calibration calib = loadCalibration(r.calib.string());

@@ -137,6 +137,7 @@ void run(StageContext& ctx) {
   ro.lio = ctx.options.odometry;
   ro.imu_acc_in_g = ctx.calibration.imu_acc_in_g;
   if (!ctx.inputs.trajectory.empty()) return handIn(ctx, ro);
+  ro.camera = ctx.calibration;  // the camera aid (odometry.visual_aid) reads the images
   MapBuilder map(ctx.options.cleaning.pre_voxel_m, /*with_scan=*/true, ctx.own("map.pcd"));
   ro.dense_sink = map.sink();
   const lio::RecordingOdometry r = runOnRecording(ctx, ro, "odometry");
@@ -160,6 +161,7 @@ void run(StageContext& ctx) {
       {"processing_s", rep.total_time_s},
       {"data_s", rep.data_duration_s},
       {"quality", lio::qualityJson(rep)},
+      {"camera_aid", lio::visualJson(rep)},
       {"detail", fmt::format("{} scans ({} ill-conditioned, {} suspect, {} lost), {:.1f} ms/scan, {} dense points "
                              "-> {} map points",
                              res.scans.size(), rep.scans_degenerate, rep.scans_suspect, rep.scans_lost,

@@ -1,0 +1,239 @@
+#include "lio/visual_aid.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/video/tracking.hpp>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+
+namespace crackscan::lio {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+
+cv::Mat toGrey8(const cv::Mat& img) {
+  cv::Mat g;
+  if (img.channels() == 3)
+    cv::cvtColor(img, g, cv::COLOR_BGR2GRAY);
+  else if (img.channels() == 4)
+    cv::cvtColor(img, g, cv::COLOR_BGRA2GRAY);
+  else
+    g = img;
+  if (g.depth() == CV_16U) g.convertTo(g, CV_8U, 1.0 / 256.0);
+  return g;
+}
+
+}  // namespace
+
+VisualTracker::VisualTracker(const LioOptions& options, const CameraModel& camera, const Pose& T_imu_camera,
+                             double camera_time_offset_s)
+    : o_(options), camera_(camera), T_imu_camera_(T_imu_camera), time_offset_s_(camera_time_offset_s) {
+  camera_.check();
+  options.check();
+  scale_ = std::min(1.0, o_.visual_image_width_px / static_cast<double>(camera_.width));
+  reduced_ = camera_.scaled(scale_);
+}
+
+void VisualTracker::addImage(const ImageFrame& frame) {
+  ++stats_.images;
+  if (frame.image.empty()) {
+    ++dropped_;
+    return;
+  }
+  if (frame.image.cols != camera_.width || frame.image.rows != camera_.height) {
+    ++dropped_;  // another camera's size: the calibration does not apply
+    return;
+  }
+  cv::Mat grey = toGrey8(frame.image);
+  VisualFrame f;
+  f.t_imu = frame.stamp + fromSeconds(time_offset_s_);
+  if (scale_ < 1.0)
+    cv::resize(grey, f.grey, cv::Size(reduced_.width, reduced_.height), 0, 0, cv::INTER_AREA);
+  else
+    f.grey = grey.clone();
+  queue_.push_back(std::move(f));
+  // A queue that is never taken (no scans) must not grow without bound.
+  if (queue_.size() > 16) {
+    queue_.erase(queue_.begin());
+    ++stats_.images_no_scan;
+  }
+}
+
+std::optional<VisualFrame> VisualTracker::takeFrame(TimeNs t0, TimeNs t1) {
+  std::optional<VisualFrame> out;
+  std::size_t k = 0;
+  for (; k < queue_.size() && queue_[k].t_imu <= t1; ++k) {
+    if (queue_[k].t_imu <= t0) {
+      ++stats_.images_no_scan;
+      continue;
+    }
+    if (out) ++stats_.images_no_scan;  // two images in one scan: the later one is used
+    out = std::move(queue_[k]);
+  }
+  queue_.erase(queue_.begin(), queue_.begin() + static_cast<std::ptrdiff_t>(k));
+  return out;
+}
+
+std::vector<VisualObservation> VisualTracker::match(const VisualFrame& frame, const Pose& T_world_camera) {
+  std::vector<VisualObservation> obs;
+  if (!anchor_ || anchor_->p_world.size() < static_cast<std::size_t>(o_.visual_min_inliers) || frame.grey.empty())
+    return obs;
+  // The anchor's points where the predicted pose puts them (the initial flow), then pyramidal
+  // Lucas-Kanade from the anchor image into this one and back (forward-backward check).
+  const Pose T_cw = T_world_camera.inverse();
+  std::vector<cv::Point2f> p0, p1;
+  std::vector<std::size_t> idx;
+  for (std::size_t i = 0; i < anchor_->p_world.size(); ++i) {
+    const auto q = reduced_.project(T_cw * anchor_->p_world[i], 0.05);
+    if (!q || !reduced_.inImage(*q, 2.0)) continue;
+    p0.emplace_back(static_cast<float>(anchor_->px[i].x()), static_cast<float>(anchor_->px[i].y()));
+    p1.emplace_back(static_cast<float>(q->x()), static_cast<float>(q->y()));
+    idx.push_back(i);
+  }
+  if (static_cast<int>(p0.size()) < o_.visual_min_inliers) return obs;
+  const cv::Size win(o_.visual_window_px, o_.visual_window_px);
+  const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
+  std::vector<uchar> st1, st2;
+  std::vector<float> err;
+  cv::calcOpticalFlowPyrLK(anchor_->grey, frame.grey, p0, p1, st1, err, win, o_.visual_pyramid_levels, term,
+                           cv::OPTFLOW_USE_INITIAL_FLOW);
+  std::vector<cv::Point2f> back = p0;
+  cv::calcOpticalFlowPyrLK(frame.grey, anchor_->grey, p1, back, st2, err, win, o_.visual_pyramid_levels, term,
+                           cv::OPTFLOW_USE_INITIAL_FLOW);
+  std::vector<cv::Point3d> X;
+  std::vector<cv::Point2d> x;
+  const double fb2 = o_.visual_fb_max_px * o_.visual_fb_max_px;
+  for (std::size_t k = 0; k < p0.size(); ++k) {
+    if (!st1[k] || !st2[k]) continue;
+    const double dx = back[k].x - p0[k].x, dy = back[k].y - p0[k].y;
+    if (dx * dx + dy * dy > fb2) continue;
+    const Vec2 q(p1[k].x, p1[k].y);
+    if (!reduced_.inImage(q, 1.0)) continue;
+    const auto u = reduced_.undistort(Vec2((q.x() - reduced_.cx) / reduced_.fx, (q.y() - reduced_.cy) / reduced_.fy));
+    if (!u) continue;
+    const Vec3& P = anchor_->p_world[idx[k]];
+    X.emplace_back(P.x(), P.y(), P.z());
+    x.emplace_back(u->x(), u->y());
+  }
+  if (static_cast<int>(X.size()) < o_.visual_min_inliers) return obs;
+  // PnP-RANSAC in normalised coordinates, started from the predicted pose.
+  cv::Mat rvec, tvec;
+  {
+    const Mat3 R = T_cw.rotation();
+    cv::Mat Rm(3, 3, CV_64F);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) Rm.at<double>(r, c) = R(r, c);
+    cv::Rodrigues(Rm, rvec);
+    tvec = (cv::Mat_<double>(3, 1) << T_cw.translation().x(), T_cw.translation().y(), T_cw.translation().z());
+  }
+  const double f = 0.5 * (reduced_.fx + reduced_.fy);
+  std::vector<int> inliers;
+  const bool ok = cv::solvePnPRansac(X, x, cv::Mat::eye(3, 3, CV_64F), cv::noArray(), rvec, tvec, true, 200,
+                                     static_cast<float>(o_.visual_ransac_px / f), 0.999, inliers, cv::SOLVEPNP_ITERATIVE);
+  if (!ok || static_cast<int>(inliers.size()) < o_.visual_min_inliers) return obs;
+  // The RANSAC pose must agree with the prediction in rotation (the IMU's rotation is good over a
+  // second): a pose far off means tracks on a repeated pattern.
+  {
+    cv::Mat Rm;
+    cv::Rodrigues(rvec, Rm);
+    Mat3 R;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) R(r, c) = Rm.at<double>(r, c);
+    const double drot = logSO3(R * T_cw.rotation().transpose()).norm();
+    if (drot > o_.visual_max_rotation_deg * kDegToRad) return obs;
+  }
+  obs.reserve(inliers.size());
+  for (int i : inliers) obs.push_back({Vec3(X[i].x, X[i].y, X[i].z), Vec2(x[i].x, x[i].y)});
+  ++stats_.matched_images;
+  inlier_sum_ += static_cast<double>(inliers.size());
+  stats_.mean_inliers = inlier_sum_ / static_cast<double>(stats_.matched_images);
+  return obs;
+}
+
+void VisualTracker::anchor(VisualFrame frame, const Pose& T_world_camera, const std::vector<Vec3>& points_camera) {
+  // Corners to track (Shi-Tomasi on the reduced image, spread by a minimum distance).
+  std::vector<cv::Point2f> corners;
+  cv::goodFeaturesToTrack(frame.grey, corners, o_.visual_max_features, 0.001, o_.visual_window_px / 2.0);
+  std::vector<Vec2> px, xn;
+  for (const auto& c : corners) {
+    const Vec2 p(c.x, c.y);
+    const auto u = reduced_.undistort(Vec2((p.x() - reduced_.cx) / reduced_.fx, (p.y() - reduced_.cy) / reduced_.fy));
+    if (!u) continue;
+    px.push_back(p);
+    xn.push_back(*u);
+  }
+  const std::vector<Vec3> pc =
+      depthFromPoints(px, xn, reduced_, points_camera, o_.visual_depth_radius_px, 6, o_.visual_depth_max_rms_m);
+  frame.px.clear();
+  frame.p_world.clear();
+  for (std::size_t i = 0; i < pc.size(); ++i) {
+    if (!pc[i].allFinite()) continue;
+    frame.px.push_back(px[i]);
+    frame.p_world.push_back(T_world_camera * pc[i]);
+  }
+  const bool enough = frame.p_world.size() >= static_cast<std::size_t>(o_.visual_min_inliers);
+  const bool stale = !anchor_ || toSeconds(frame.t_imu - anchor_->t_imu) > o_.visual_max_anchor_age_s;
+  if (enough) ++stats_.anchored_images;
+  if (enough || stale) anchor_ = std::move(frame);
+}
+
+std::vector<Vec3> depthFromPoints(const std::vector<Vec2>& px, const std::vector<Vec2>& xn, const CameraModel& cam,
+                                  const std::vector<Vec3>& points_camera, double radius_px, int min_points,
+                                  double max_rms_m) {
+  std::vector<Vec3> out(px.size(), Vec3::Constant(kNaN));
+  if (px.empty() || points_camera.empty() || radius_px <= 0) return out;
+  // Grid of the projected points, cell = radius.
+  const double cell = radius_px;
+  const int gw = static_cast<int>(std::ceil(cam.width / cell)) + 1, gh = static_cast<int>(std::ceil(cam.height / cell)) + 1;
+  std::vector<std::vector<int>> grid(static_cast<std::size_t>(gw * gh));
+  std::vector<Vec2> proj(points_camera.size());
+  for (std::size_t i = 0; i < points_camera.size(); ++i) {
+    const auto p = cam.project(points_camera[i], 0.05);
+    if (!p || !cam.inImage(*p, -radius_px)) continue;
+    proj[i] = *p;
+    const int gx = std::clamp(static_cast<int>(std::floor(p->x() / cell)), 0, gw - 1);
+    const int gy = std::clamp(static_cast<int>(std::floor(p->y() / cell)), 0, gh - 1);
+    grid[static_cast<std::size_t>(gy * gw + gx)].push_back(static_cast<int>(i));
+  }
+  const double r2 = radius_px * radius_px;
+  std::vector<int> near;
+  for (std::size_t k = 0; k < px.size(); ++k) {
+    const int gx = static_cast<int>(std::floor(px[k].x() / cell)), gy = static_cast<int>(std::floor(px[k].y() / cell));
+    near.clear();
+    for (int y = gy - 1; y <= gy + 1; ++y)
+      for (int x = gx - 1; x <= gx + 1; ++x) {
+        if (x < 0 || y < 0 || x >= gw || y >= gh) continue;
+        for (int i : grid[static_cast<std::size_t>(y * gw + x)])
+          if ((proj[static_cast<std::size_t>(i)] - px[k]).squaredNorm() <= r2) near.push_back(i);
+      }
+    if (static_cast<int>(near.size()) < min_points) continue;
+    // Plane through the neighbours (PCA); it must span 2D (not one LiDAR ring) and be flat.
+    Vec3 c = Vec3::Zero();
+    for (int i : near) c += points_camera[static_cast<std::size_t>(i)];
+    c /= static_cast<double>(near.size());
+    Mat3 C = Mat3::Zero();
+    for (int i : near) {
+      const Vec3 d = points_camera[static_cast<std::size_t>(i)] - c;
+      C.noalias() += d * d.transpose();
+    }
+    C /= static_cast<double>(near.size());
+    Eigen::SelfAdjointEigenSolver<Mat3> es(C);
+    const Vec3 ev = es.eigenvalues();  // ascending
+    if (std::sqrt(std::max(0.0, ev(0))) > max_rms_m) continue;
+    if (std::sqrt(std::max(0.0, ev(1))) < 3.0 * std::sqrt(std::max(0.0, ev(0))) + 1e-4) continue;  // a line
+    const Vec3 n = es.eigenvectors().col(0);
+    const Vec3 ray(xn[k].x(), xn[k].y(), 1.0);
+    const double den = n.dot(ray);
+    if (std::abs(den) < 0.2 * ray.norm()) continue;  // grazing: depth too uncertain
+    const double z = n.dot(c) / den;
+    if (!(z > 0.05)) continue;
+    out[k] = ray * z;
+  }
+  return out;
+}
+
+}  // namespace crackscan::lio
