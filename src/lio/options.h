@@ -123,7 +123,7 @@ struct LioOptions {
   bool visual_aid = true;              ///< use the images where the LiDAR cannot see a translation
   /// A degenerate direction (scaled eigenvector of the LiDAR information) whose rotation part has
   /// at least this share is a rotation, carried by the gyro; the camera joins only for the others.
-  double visual_max_rotation_share = 0.5;
+  double visual_max_rotation_share = 0.8;
   double visual_image_width_px = 1024; ///< [px] width of the reduced grey image the features come from
   int visual_max_features = 600;       ///< corners tracked per image (Shi-Tomasi)
   int visual_window_px = 31;           ///< [px of the feature image] Lucas-Kanade window
@@ -134,7 +134,7 @@ struct LioOptions {
   double visual_huber_px = 2.0;        ///< [px of the feature image] Huber threshold of the residuals
   int visual_min_inliers = 15;         ///< fewer PnP inliers (or anchored points): no visual residuals
   double visual_max_rotation_deg = 3.0;///< [deg] PnP rotation farther from the prediction: matches rejected
-  double visual_depth_radius_px = 24;  ///< [px of the feature image] LiDAR points this close to a feature fit its plane
+  double visual_depth_radius_px = 48;  ///< [px of the feature image] LiDAR points this close to a feature fit its plane
   double visual_depth_max_rms_m = 0.01;///< [m] flatness of that plane
   double visual_max_anchor_age_s = 3.0;///< [s] an anchor older than this is replaced even by a poorly anchored image
 

@@ -91,7 +91,7 @@ TEST(SimHardCases, SingleWallWithGroundIsHeldByTheCamera) {
   EXPECT_EQ(countQuality(r, ScanQuality::kSuspect), 0u);  // the position stays certain
 }
 
-// Inside the tunnel lining with the camera: 12 s, 247 mm raw ATE without, 2.1 mm with it.
+// Inside the tunnel lining with the camera: 12 s, 247 mm raw ATE without, 2.4 mm with it.
 TEST(SimHardCases, TunnelLiningIsHeldByTheCamera) {
   simcases::SimCase c = simcases::makeCase("tunnel", 12.0);
   c.camera_rate_hz = 2.0;
