@@ -575,7 +575,7 @@ void LidarInertialOdometry::visualNormalEquations(const VisualTerm& v, const Nav
   // 1/sigma^2 and a Huber weight, in the feature image's pixels.
   HtH.setZero();
   Htz.setZero();
-  const double f = visual_->focal() * std::min(1.0, o_.visual_image_width_px / visual_->camera().width);
+  const double f = visual_->featureFocal();
   const double w0 = 1.0 / (o_.visual_sigma_px * o_.visual_sigma_px);
   const Mat3 RaT = v.T_imu_end_camera.rotation().transpose();
   const Vec3 ta = v.T_imu_end_camera.translation();
@@ -724,7 +724,7 @@ void LidarInertialOdometry::update(const std::vector<Vec3>& pts, ScanStats& st, 
         HtH = Qt * HtH * Qt.transpose();
         Htz = Qt * Htz;
         // Where the LiDAR cannot see a translation (along a wall, a tunnel, a soffit: the
-        // accelerometer's double integral drifts there by centimetres within seconds), the
+        // accelerometer's double integral drifts there by decimetres within seconds), the
         // camera's residuals join the update, on the whole pose (a camera-LiDAR-inertial update).
         // A degeneracy that is mostly a rotation (about the axis of a column or pier, coupled
         // with the tangential translation) is left to the gyro, which holds it: the camera's

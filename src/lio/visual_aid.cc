@@ -130,7 +130,7 @@ std::vector<VisualObservation> VisualTracker::match(const VisualFrame& frame, co
     cv::Rodrigues(Rm, rvec);
     tvec = (cv::Mat_<double>(3, 1) << T_cw.translation().x(), T_cw.translation().y(), T_cw.translation().z());
   }
-  const double f = 0.5 * (reduced_.fx + reduced_.fy);
+  const double f = featureFocal();
   std::vector<int> inliers;
   const bool ok = cv::solvePnPRansac(X, x, cv::Mat::eye(3, 3, CV_64F), cv::noArray(), rvec, tvec, true, 200,
                                      static_cast<float>(o_.visual_ransac_px / f), 0.999, inliers, cv::SOLVEPNP_ITERATIVE);

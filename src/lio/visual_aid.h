@@ -75,9 +75,8 @@ class VisualTracker {
   void anchor(VisualFrame frame, const Pose& T_world_camera, const std::vector<Vec3>& points_camera);
 
   const Pose& T_imu_camera() const { return T_imu_camera_; }
-  const CameraModel& camera() const { return camera_; }
-  /// [px] focal length of the full-resolution camera (the residual's pixel unit).
-  double focal() const { return 0.5 * (camera_.fx + camera_.fy); }
+  /// [px] focal length of the feature image (the unit of the reprojection residuals).
+  double featureFocal() const { return 0.5 * (reduced_.fx + reduced_.fy); }
   const VisualAidStats& stats() const { return stats_; }
   std::size_t dropped() const { return dropped_; }
 
