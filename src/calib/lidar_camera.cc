@@ -13,6 +13,7 @@
 #include <string>
 #include <unordered_map>
 
+#include "core/grey.h"
 #include "core/voxel_key.h"
 
 namespace crackscan::calib {
@@ -29,13 +30,7 @@ double percentile(std::vector<float> v, double pct) {
 
 /// Grey image as CV_32F in [0, 1] (8U / 255, 16U / 65535).
 cv::Mat toGrey32(const cv::Mat& img) {
-  cv::Mat g;
-  if (img.channels() == 3)
-    cv::cvtColor(img, g, cv::COLOR_BGR2GRAY);
-  else if (img.channels() == 4)
-    cv::cvtColor(img, g, cv::COLOR_BGRA2GRAY);
-  else
-    g = img;
+  const cv::Mat g = greyOf(img);
   cv::Mat f;
   const double scale = g.depth() == CV_16U ? 1.0 / 65535.0 : g.depth() == CV_8U ? 1.0 / 255.0 : 1.0;
   g.convertTo(f, CV_32F, scale);

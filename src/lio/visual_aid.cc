@@ -1,5 +1,7 @@
 #include "lio/visual_aid.h"
 
+#include "core/grey.h"
+
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
@@ -16,13 +18,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
 
 cv::Mat toGrey8(const cv::Mat& img) {
-  cv::Mat g;
-  if (img.channels() == 3)
-    cv::cvtColor(img, g, cv::COLOR_BGR2GRAY);
-  else if (img.channels() == 4)
-    cv::cvtColor(img, g, cv::COLOR_BGRA2GRAY);
-  else
-    g = img;
+  cv::Mat g = greyOf(img);
   if (g.depth() == CV_16U) g.convertTo(g, CV_8U, 1.0 / 256.0);
   return g;
 }

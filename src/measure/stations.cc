@@ -11,6 +11,7 @@
 #include <numeric>
 #include <stdexcept>
 
+#include "core/grey.h"
 #include "core/srgb.h"
 #include "fusion/fusion.h"
 #include "fusion/visibility.h"
@@ -141,13 +142,7 @@ void StationOptions::check() const {
 
 cv::Mat greyForProfile(const cv::Mat& image, bool linearize_srgb) {
   if (image.empty()) return cv::Mat();
-  cv::Mat g;
-  if (image.channels() == 3)
-    cv::cvtColor(image, g, cv::COLOR_BGR2GRAY);
-  else if (image.channels() == 4)
-    cv::cvtColor(image, g, cv::COLOR_BGRA2GRAY);
-  else
-    g = image;
+  const cv::Mat g = greyOf(image);
   cv::Mat f;
   if (g.depth() == CV_8U) {
     if (linearize_srgb) {
