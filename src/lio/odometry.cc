@@ -177,8 +177,12 @@ bool LidarInertialOdometry::stillBetween(double t0, double t1) const {
   }
   gm /= static_cast<double>(b - a);
   am = am * (acc_scale_ / static_cast<double>(b - a)) - x_.ba;
-  return (gm - x_.bg).norm() < o_.init_still_gyro_std_rad_s &&
-         std::abs(am.norm() - o_.gravity_m_s2) < o_.init_still_acc_std_m_s2;
+  // The mean specific force must be gravity itself, not only as long: a horizontal acceleration
+  // changes the norm only to second order (|g + a| - |g| ~ a^2 / 2g), so the slow first second
+  // of a walk passed as rest and the ZUPT took its velocity away (decimetres of drift per second
+  // where the LiDAR cannot see that motion: a tunnel).
+  const Vec3 a_world = x_.R * am + x_.g;
+  return (gm - x_.bg).norm() < o_.init_still_gyro_std_rad_s && a_world.norm() < o_.init_still_acc_std_m_s2;
 }
 
 void LidarInertialOdometry::propagateTo(double t_target, ScanStats& stats, std::vector<Segment>* segs,
@@ -391,11 +395,20 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   }
   assessQuality(st);
   if (vframe) {
-    // The image's corners get depth from this scan's points, placed with the posterior.
+    // The image's corners get depth from this scan's points, placed with the posterior (or, for a
+    // surface inside the LiDAR's minimum range, from the map near the camera).
     const Pose T_camera_lidar = vterm.T_imu_end_camera.inverse() * x_.T_imu_lidar();
     std::vector<Vec3> pc(pts.size());
     for (std::size_t i = 0; i < pts.size(); ++i) pc[i] = T_camera_lidar * pts[i];
-    visual_->anchor(std::move(*vframe), x_.T_world_imu() * vterm.T_imu_end_camera, pc);
+    const Pose T_world_camera = x_.T_world_imu() * vterm.T_imu_end_camera;
+    auto map_near_camera = [&] {
+      std::vector<Vec3> pm;
+      map_.pointsWithin(T_world_camera.translation(), o_.visual_map_range_m, pm);
+      const Pose T_camera_world = T_world_camera.inverse();
+      for (auto& p : pm) p = T_camera_world * p;
+      return pm;
+    };
+    visual_->anchor(std::move(*vframe), T_world_camera, pc, map_near_camera);
   }
 
   // --- map insertion with the posterior. Map hygiene: a suspect or lost pose would lay down a
@@ -410,7 +423,20 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   const unsigned inconsistent = kReasonFewMatches | kReasonHighResidual | kReasonLargeCorrection | kReasonNoUpdate;
   const bool trusted = st.quality == ScanQuality::kGood || st.quality == ScanQuality::kDegenerate ||
                        (st.quality == ScanQuality::kSuspect && !(st.quality_reasons & inconsistent));
-  const bool still_skip = st.stationary && !o_.map_insert_stationary && st.status != ScanStatus::kMapInit;
+  // The first centimetres of a walk after a still spell: the rig has barely moved from where it
+  // stood, and new voxels would add only noise across voxel borders and the onset's drift along
+  // weak directions (a ghost copy the later scans then match: 0.8 m ATE on a training wall). Until
+  // the LiDAR has moved map_onset_motion_m (or turned map_onset_rotation_deg) from its still
+  // pose, these scans refine like still ones.
+  if (st.stationary) {
+    onset_gate_ = o_.map_onset_motion_m > 0;
+    still_t_wl_ = t_wl;
+    still_R_wl_ = R_wl;
+  } else if (onset_gate_ && ((t_wl - still_t_wl_).norm() >= o_.map_onset_motion_m ||
+                             logSO3(R_wl * still_R_wl_.transpose()).norm() >= o_.map_onset_rotation_deg * kDegToRad)) {
+    onset_gate_ = false;
+  }
+  const bool still_skip = (st.stationary || onset_gate_) && !o_.map_insert_stationary && st.status != ScanStatus::kMapInit;
   st.map_inserted = !still_skip && (trusted || o_.map_max_skipped_scans == 0 || skipped_inserts_ >= o_.map_max_skipped_scans);
   if (still_skip) {
     // A still rig refines the existing map points only (LioOptions::map_insert_stationary), and

@@ -227,6 +227,9 @@ class LidarInertialOdometry {
   bool have_prev_scan_ = false;
   double prev_end_ = 0;
   int skipped_inserts_ = 0;    // consecutive scans kept out of the map
+  bool onset_gate_ = false;     // after a still spell, until the LiDAR moved map_onset_motion_m
+  Vec3 still_t_wl_ = Vec3::Zero();  // LiDAR pose of the last still scan
+  Mat3 still_R_wl_ = Mat3::Identity();
   bool last_quality_bad_ = false;  // the previous scan with a pose was not kGood
   bool have_window_ = false;
   Vec3 window_center_ = Vec3::Zero();  // LiDAR position at the last local-map eviction

@@ -78,6 +78,8 @@ void LioOptions::check() const {
   require(extrinsic_trans_sigma_m > 0, "extrinsic_trans_sigma_m", "must be > 0 [m]");
   require(dense_stride >= 1, "dense_stride", "must be >= 1");
   require(visual_image_width_px >= 64, "visual_image_width_px", "must be >= 64 [px]");
+  require(visual_highpass_sigma_px >= 0, "visual_highpass_sigma_px", "must be >= 0 [px]");
+  require(visual_highpass_gain > 0, "visual_highpass_gain", "must be > 0");
   require(visual_max_features >= 10, "visual_max_features", "must be >= 10");
   require(visual_window_px >= 5 && visual_window_px % 2 == 1, "visual_window_px", "must be odd and >= 5 [px]");
   require(visual_pyramid_levels >= 0 && visual_pyramid_levels <= 6, "visual_pyramid_levels", "must be in [0, 6]");
@@ -91,6 +93,12 @@ void LioOptions::check() const {
   require(visual_depth_max_rms_m > 0, "visual_depth_max_rms_m", "must be > 0 [m]");
   require(visual_max_rotation_share >= 0 && visual_max_rotation_share <= 1, "visual_max_rotation_share", "must be in [0, 1]");
   require(visual_max_anchor_age_s > 0, "visual_max_anchor_age_s", "must be > 0 [s]");
+  require(map_onset_motion_m >= 0, "map_onset_motion_m", "must be >= 0 [m]");
+  require(map_onset_rotation_deg > 0, "map_onset_rotation_deg", "must be > 0 [deg]");
+  require(visual_map_depth_below_points >= 0, "visual_map_depth_below_points", "must be >= 0");
+  require(visual_map_depth_radius_px > 0, "visual_map_depth_radius_px", "must be > 0 [px]");
+  require(visual_map_front_layer_m > 0, "visual_map_front_layer_m", "must be > 0 [m]");
+  require(visual_map_range_m > 0, "visual_map_range_m", "must be > 0 [m]");
 }
 
 LioOptions closeRangeOptions() {

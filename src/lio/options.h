@@ -112,6 +112,11 @@ struct LioOptions {
   /// rings the walkway leans on (8 s walkway 1.5 mm raw ATE instead of 5.1 mm without it).
   /// true: insert them like any scan.
   bool map_insert_stationary = false;
+  /// After a still spell the scans only refine the map until the LiDAR has moved this far [m]
+  /// from its still pose or turned map_onset_rotation_deg (0 = off): the first centimetres of a
+  /// walk add only noise and the onset's drift as new voxels.
+  double map_onset_motion_m = 0.1;
+  double map_onset_rotation_deg = 2.0;
 
   // --- extrinsic (LiDAR-IMU) estimation, off by default
   bool estimate_extrinsic = false;
@@ -125,6 +130,10 @@ struct LioOptions {
   /// at least this share is a rotation, carried by the gyro; the camera joins only for the others.
   double visual_max_rotation_share = 0.8;
   double visual_image_width_px = 1024; ///< [px] width of the reduced grey image the features come from
+  /// [px of the feature image] the image minus its Gaussian blur of this sigma is tracked (0 = the
+  /// grey image itself): the slow brightness of a moving headlight and of vignetting removed.
+  double visual_highpass_sigma_px = 16;
+  double visual_highpass_gain = 2.0;   ///< contrast gain of that high-pass image (8 bit, around 128)
   int visual_max_features = 600;       ///< corners tracked per image (Shi-Tomasi)
   int visual_window_px = 31;           ///< [px of the feature image] Lucas-Kanade window
   int visual_pyramid_levels = 3;       ///< Lucas-Kanade pyramid levels above the image
@@ -137,6 +146,13 @@ struct LioOptions {
   double visual_depth_radius_px = 48;  ///< [px of the feature image] LiDAR points this close to a feature fit its plane
   double visual_depth_max_rms_m = 0.01;///< [m] flatness of that plane
   double visual_max_anchor_age_s = 3.0;///< [s] an anchor older than this is replaced even by a poorly anchored image
+  /// Depth from the map where the scan gives too few corners one: a surface closer than the
+  /// LiDAR's minimum range (0.5 m) fills the image, but it was mapped earlier, from farther away.
+  bool visual_map_depth = true;
+  int visual_map_depth_below_points = 30;     ///< scan-depth corners below this: the others take the map's
+  double visual_map_depth_radius_px = 256;    ///< [px of the feature image] map points this close fit the plane (5 cm voxels)
+  double visual_map_front_layer_m = 0.15;     ///< [m] map points farther than this behind the nearest are hidden
+  double visual_map_range_m = 2.5;            ///< [m] map points within this distance of the camera are offered
 
   // --- outputs
   bool keep_dense_points = true;  ///< collect every undistorted point in the world frame
@@ -206,12 +222,16 @@ void visitFields(LioOptions& o, V& v) {
   v("quality_max_position_sigma_m", o.quality_max_position_sigma_m, "[m] larger posterior position sigma: suspect scan (0 = off)");
   v("map_max_skipped_scans", o.map_max_skipped_scans, "after this many scans kept out of the map, insert one anyway");
   v("map_insert_stationary", o.map_insert_stationary, "insert still scans as new map points (off: they only refine)");
+  v("map_onset_motion_m", o.map_onset_motion_m, "[m] after a still spell, scans only refine the map until the LiDAR moved this far (0 = off)");
+  v("map_onset_rotation_deg", o.map_onset_rotation_deg, "[deg] after a still spell, scans only refine the map until the LiDAR turned this far (or moved map_onset_motion_m)");
   v("estimate_extrinsic", o.estimate_extrinsic, "estimate T_imu_lidar online");
   v("extrinsic_rot_sigma_deg", o.extrinsic_rot_sigma_deg, "[deg]");
   v("extrinsic_trans_sigma_m", o.extrinsic_trans_sigma_m, "[m]");
   v("visual_aid", o.visual_aid, "camera aid where the LiDAR cannot see a translation (when images are given)");
   v("visual_max_rotation_share", o.visual_max_rotation_share, "degenerate directions with this rotation share are left to the gyro");
   v("visual_image_width_px", o.visual_image_width_px, "[px] width of the reduced image the features come from");
+  v("visual_highpass_sigma_px", o.visual_highpass_sigma_px, "[px of the feature image] track the image minus its blur of this sigma (0 = off)");
+  v("visual_highpass_gain", o.visual_highpass_gain, "contrast gain of that high-pass image");
   v("visual_max_features", o.visual_max_features, "corners tracked per image");
   v("visual_window_px", o.visual_window_px, "[px of the feature image] Lucas-Kanade window");
   v("visual_pyramid_levels", o.visual_pyramid_levels, "Lucas-Kanade pyramid levels");
@@ -224,6 +244,11 @@ void visitFields(LioOptions& o, V& v) {
   v("visual_depth_radius_px", o.visual_depth_radius_px, "[px of the feature image] LiDAR points this close fit the feature's plane");
   v("visual_depth_max_rms_m", o.visual_depth_max_rms_m, "[m] flatness of that plane");
   v("visual_max_anchor_age_s", o.visual_max_anchor_age_s, "[s] older anchors are replaced by any image");
+  v("visual_map_depth", o.visual_map_depth, "depth from the map where the scan gives too few corners one");
+  v("visual_map_depth_below_points", o.visual_map_depth_below_points, "scan-depth corners below this: the map fills in");
+  v("visual_map_depth_radius_px", o.visual_map_depth_radius_px, "[px of the feature image] map points this close fit the plane");
+  v("visual_map_front_layer_m", o.visual_map_front_layer_m, "[m] map points this far behind the nearest are hidden");
+  v("visual_map_range_m", o.visual_map_range_m, "[m] map points this close to the camera are offered");
   v("keep_dense_points", o.keep_dense_points, "collect the dense map (needed by cleaning)");
   v("dense_stride", o.dense_stride, "keep every n-th dense point");
 }

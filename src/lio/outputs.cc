@@ -104,6 +104,8 @@ nlohmann::json visualJson(const RunReport& r) {
           {"images_without_scan", v.images_no_scan},
           {"matched_images", v.matched_images},
           {"anchored_images", v.anchored_images},
+          {"map_depth_images", v.map_depth_images},
+          {"map_depth_points", v.map_depth_points},
           {"mean_inliers", v.mean_inliers},
           {"updates", v.updates}};
 }

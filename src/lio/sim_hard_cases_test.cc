@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <string>
 
 #include "lio/sim_scenes.h"
 
@@ -88,7 +89,12 @@ TEST(SimHardCases, SingleWallWithGroundIsHeldByTheCamera) {
   EXPECT_GE(v.updates, 18u);
   EXPECT_LT(r.eval.ate_raw.rmse_m, 0.005);
   EXPECT_LT(r.max_err_m, 0.01);
-  EXPECT_EQ(countQuality(r, ScanQuality::kSuspect), 0u);  // the position stays certain
+  // The position stays nearly certain: a few scans between two matched images may pass the sigma
+  // limit (flagged uncertain, nothing else), against 90 suspect scans without the camera.
+  EXPECT_LE(countQuality(r, ScanQuality::kSuspect), 6u);
+  for (const auto& s : r.res.scans)
+    if (s.quality == ScanQuality::kSuspect)
+      EXPECT_EQ(s.quality_reasons & ~(kReasonDegenerate | kReasonUncertain), 0u) << s.index << " reasons " << s.quality_reasons;
 }
 
 // Inside the tunnel lining with the camera: 12 s, 247 mm raw ATE without, 2.4 mm with it.
@@ -147,6 +153,52 @@ TEST(SimHardCases, MotionOnsetAfterStaticStart) {
   }
   EXPECT_GE(still, 15u);
   EXPECT_EQ(still_late, 0u);
+}
+
+// The first second of a walk after the static start accelerates gently (0.1-0.2 m/s^2,
+// horizontal): the norm of the specific force hardly changes, and the still test once took it
+// for rest, so the ZUPT removed the walk's velocity. In a tunnel nothing else sees the motion
+// along the axis, and that lost velocity became metres of drift on the family's tunnels.
+TEST(SimHardCases, SlowOnsetIsNotTakenForRest) {
+  for (const char* scene : {"tunnel", "pier"}) {
+    const SimCaseResult r = run(simcases::makeCase(scene, 6.0));
+    std::size_t still = 0, still_moving = 0;
+    for (const auto& s : r.res.scans) {
+      still += s.stationary;
+      if (s.stationary && toSeconds(s.end_time) - 1.7e9 > 2.2) ++still_moving;
+    }
+    EXPECT_GE(still, 15u) << scene;
+    EXPECT_EQ(still_moving, 0u) << scene;
+    // The tunnel's axis is IMU-only here: 76 mm largest error with the onset's velocity lost, 57 mm kept.
+    if (std::string(scene) == "tunnel") EXPECT_LT(r.max_err_m, 0.065);
+  }
+}
+
+// The first decimetre of the walk only refines the map (LioOptions::map_onset_motion_m): no
+// new voxels until the rig has moved away from where it stood.
+TEST(SimHardCases, MapWaitsForTheFirstDecimetreOfTheWalk) {
+  const SimCaseResult r = run(simcases::makeCase("wall", 6.0));
+  const auto& scans = r.res.scans;
+  std::size_t last_still = 0;
+  for (std::size_t i = 0; i < scans.size(); ++i)
+    if (scans[i].stationary) last_still = i;
+  ASSERT_GT(last_still, 0u);
+  const Vec3 p_still = r.res.lidar_trajectory.at(scans[last_still].end_time).translation();
+  std::size_t waited = 0, first_insert = 0;
+  for (std::size_t i = last_still + 1; i < scans.size() && first_insert == 0; ++i) {
+    if (scans[i].map_inserted) first_insert = i;
+    else ++waited;
+    if (!scans[i].map_inserted) EXPECT_EQ(scans[i].map_points, scans[last_still].map_points) << i;
+  }
+  ASSERT_GT(first_insert, 0u);
+  EXPECT_GE(waited, 2u);
+  const Pose T_still = r.res.lidar_trajectory.at(scans[last_still].end_time);
+  const Pose T_first = r.res.lidar_trajectory.at(scans[first_insert].end_time);
+  const double moved = (T_first.translation() - T_still.translation()).norm();
+  const double turned_deg = logSO3(T_first.rotation() * T_still.rotation().transpose()).norm() * 180.0 / M_PI;
+  // IMU poses; the gate measures the LiDAR's (a few cm of lever arm)
+  EXPECT_TRUE(moved > 0.09 || turned_deg > 1.8) << moved << " m, " << turned_deg << " deg";
+  EXPECT_LT(moved, 0.2);
 }
 
 // 45 deg/s about the vertical at 0.55 m/s (0.7 m radius, 0.56 loop in 6 s).

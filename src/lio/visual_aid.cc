@@ -51,6 +51,16 @@ void VisualTracker::addImage(const ImageFrame& frame) {
     cv::resize(grey, f.grey, cv::Size(reduced_.width, reduced_.height), 0, 0, cv::INTER_AREA);
   else
     f.grey = grey.clone();
+  if (o_.visual_highpass_sigma_px > 0) {
+    // Texture without the light: a headlight that moves with the rig (tunnels, under decks) and
+    // vignetting change each surface point's brightness between images, and on faint concrete
+    // texture that slow gradient, not the grain, is what Lucas-Kanade then follows.
+    cv::Mat low;
+    cv::GaussianBlur(f.grey, low, cv::Size(0, 0), o_.visual_highpass_sigma_px);
+    cv::Mat hp;
+    cv::addWeighted(f.grey, o_.visual_highpass_gain, low, -o_.visual_highpass_gain, 128.0, hp, CV_8U);
+    f.grey = hp;
+  }
   queue_.push_back(std::move(f));
   // A queue that is never taken (no scans) must not grow without bound.
   if (queue_.size() > 16) {
@@ -150,7 +160,8 @@ std::vector<VisualObservation> VisualTracker::match(const VisualFrame& frame, co
   return obs;
 }
 
-void VisualTracker::anchor(VisualFrame frame, const Pose& T_world_camera, const std::vector<Vec3>& points_camera) {
+void VisualTracker::anchor(VisualFrame frame, const Pose& T_world_camera, const std::vector<Vec3>& points_camera,
+                           const std::function<std::vector<Vec3>()>& map_points_camera) {
   // Corners to track (Shi-Tomasi on the reduced image, spread by a minimum distance).
   std::vector<cv::Point2f> corners;
   cv::goodFeaturesToTrack(frame.grey, corners, o_.visual_max_features, 0.001, o_.visual_window_px / 2.0);
@@ -162,8 +173,32 @@ void VisualTracker::anchor(VisualFrame frame, const Pose& T_world_camera, const 
     px.push_back(p);
     xn.push_back(*u);
   }
-  const std::vector<Vec3> pc =
+  std::vector<Vec3> pc =
       depthFromPoints(px, xn, reduced_, points_camera, o_.visual_depth_radius_px, 6, o_.visual_depth_max_rms_m);
+  const auto with_depth = static_cast<int>(std::count_if(pc.begin(), pc.end(), [](const Vec3& p) { return p.allFinite(); }));
+  const std::vector<Vec3> map_pc = o_.visual_map_depth && with_depth < o_.visual_map_depth_below_points && map_points_camera
+                                        ? map_points_camera()
+                                        : std::vector<Vec3>{};
+  if (!map_pc.empty()) {
+    std::vector<Vec2> mpx, mxn;
+    std::vector<std::size_t> which;
+    for (std::size_t i = 0; i < pc.size(); ++i) {
+      if (pc[i].allFinite()) continue;
+      mpx.push_back(px[i]);
+      mxn.push_back(xn[i]);
+      which.push_back(i);
+    }
+    const std::vector<Vec3> pm = depthFromPoints(mpx, mxn, reduced_, map_pc, o_.visual_map_depth_radius_px, 6,
+                                                 o_.visual_depth_max_rms_m, o_.visual_map_front_layer_m);
+    std::size_t filled = 0;
+    for (std::size_t k = 0; k < pm.size(); ++k)
+      if (pm[k].allFinite()) {
+        pc[which[k]] = pm[k];
+        ++filled;
+      }
+    if (filled > 0) ++stats_.map_depth_images;
+    stats_.map_depth_points += filled;
+  }
   frame.px.clear();
   frame.p_world.clear();
   for (std::size_t i = 0; i < pc.size(); ++i) {
@@ -179,7 +214,7 @@ void VisualTracker::anchor(VisualFrame frame, const Pose& T_world_camera, const 
 
 std::vector<Vec3> depthFromPoints(const std::vector<Vec2>& px, const std::vector<Vec2>& xn, const CameraModel& cam,
                                   const std::vector<Vec3>& points_camera, double radius_px, int min_points,
-                                  double max_rms_m) {
+                                  double max_rms_m, double front_layer_m) {
   std::vector<Vec3> out(px.size(), Vec3::Constant(kNaN));
   if (px.empty() || points_camera.empty() || radius_px <= 0) return out;
   // Grid of the projected points, cell = radius.
@@ -207,6 +242,14 @@ std::vector<Vec3> depthFromPoints(const std::vector<Vec2>& px, const std::vector
           if ((proj[static_cast<std::size_t>(i)] - px[k]).squaredNorm() <= r2) near.push_back(i);
       }
     if (static_cast<int>(near.size()) < min_points) continue;
+    if (std::isfinite(front_layer_m)) {  // the visible surface: points near the nearest depth
+      double zmin = std::numeric_limits<double>::infinity();
+      for (int i : near) zmin = std::min(zmin, points_camera[static_cast<std::size_t>(i)].z());
+      near.erase(std::remove_if(near.begin(), near.end(),
+                                [&](int i) { return points_camera[static_cast<std::size_t>(i)].z() > zmin + front_layer_m; }),
+                 near.end());
+      if (static_cast<int>(near.size()) < min_points) continue;
+    }
     // Plane through the neighbours (PCA); it must span 2D (not one LiDAR ring) and be flat.
     Vec3 c = Vec3::Zero();
     for (int i : near) c += points_camera[static_cast<std::size_t>(i)];

@@ -14,6 +14,8 @@
 // under sensor noise, where corner descriptors did not repeat even between two still images. The
 // filter adds these residuals only along the LiDAR update's degenerate directions
 // (LidarInertialOdometry::update), so that the LiDAR keeps what it observes.
+#include <functional>
+#include <limits>
 #include <opencv2/core.hpp>
 #include <optional>
 #include <vector>
@@ -47,6 +49,8 @@ struct VisualAidStats {
   std::size_t matched_images = 0;  ///< images with >= visual_min_inliers PnP inliers
   std::size_t updates = 0;         ///< updates that used visual residuals (degenerate scans)
   std::size_t anchored_images = 0; ///< images anchored with >= visual_min_inliers 3D points
+  std::size_t map_depth_images = 0;///< anchored images whose corners took depth from the map
+  std::size_t map_depth_points = 0;///< corners given a depth by the map (over all images)
   double mean_inliers = 0;         ///< over matched images
 };
 
@@ -70,9 +74,14 @@ class VisualTracker {
   std::vector<VisualObservation> match(const VisualFrame& frame, const Pose& T_world_camera);
   /// Picks `frame`'s corners and gives them 3D points from the LiDAR points in the camera frame at
   /// the image time (the scan's deskewed points), placed with T_world_camera; it becomes the
-  /// anchor of the next match. A frame with fewer than visual_min_inliers points replaces the anchor only if the
-  /// anchor is older than visual_max_anchor_age_s.
-  void anchor(VisualFrame frame, const Pose& T_world_camera, const std::vector<Vec3>& points_camera);
+  /// anchor of the next match. Where the scan gives fewer than visual_map_depth_below_points
+  /// corners a depth (a surface closer than the LiDAR's minimum range fills the image), the others
+  /// get theirs from the points `map_points_camera` returns (the map near the camera, in the
+  /// camera frame; called only then): the surface was mapped earlier, from farther away. A frame
+  /// with fewer than visual_min_inliers points replaces the anchor only if the anchor is older
+  /// than visual_max_anchor_age_s.
+  void anchor(VisualFrame frame, const Pose& T_world_camera, const std::vector<Vec3>& points_camera,
+              const std::function<std::vector<Vec3>()>& map_points_camera = {});
 
   const Pose& T_imu_camera() const { return T_imu_camera_; }
   /// [px] focal length of the feature image (the unit of the reprojection residuals).
@@ -97,9 +106,12 @@ class VisualTracker {
 /// Depth of pixel rays from LiDAR points in the camera frame: for each ray (normalised
 /// undistorted coordinates) a plane through the points projected within radius_px of its pixel
 /// (at least min_points, spread in 2D, RMS within max_rms_m), intersected with the ray. NaN where
-/// none. Free function for the tests.
+/// none. front_layer_m: of those points only the ones within this depth [m] of the nearest are
+/// kept (points behind the visible surface, which a map holds, project into the image too);
+/// infinity keeps all. Free function for the tests.
 std::vector<Vec3> depthFromPoints(const std::vector<Vec2>& px, const std::vector<Vec2>& xn,
                                   const CameraModel& reduced, const std::vector<Vec3>& points_camera,
-                                  double radius_px, int min_points, double max_rms_m);
+                                  double radius_px, int min_points, double max_rms_m,
+                                  double front_layer_m = std::numeric_limits<double>::infinity());
 
 }  // namespace crackscan::lio

@@ -5,7 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/imgproc.hpp>
+#include <cmath>
+#include <cstdio>
 #include <random>
+#include <stdexcept>
+#include <utility>
 
 namespace crackscan::lio {
 namespace {
@@ -62,6 +66,29 @@ std::vector<Vec3> planePoints(const Pose& T_wc) {
   return pts;
 }
 
+// The second view of the two-view tests: 6 cm and about 1.3 deg from the first (the identity).
+Pose secondView() { return makePose(expSO3(Vec3(0.01, -0.02, 0.005)), Vec3(0.06, 0.02, 0.01)); }
+
+// Queues two images 1 s apart and takes them back as the frames of two consecutive scans.
+std::pair<VisualFrame, VisualFrame> twoFrames(VisualTracker& tr, const cv::Mat& first, const cv::Mat& second) {
+  tr.addImage({1'000'000'000, first});
+  tr.addImage({2'000'000'000, second});
+  auto fa = tr.takeFrame(0, 1'500'000'000);
+  auto fb = tr.takeFrame(1'500'000'000, 2'500'000'000);
+  if (!fa || !fb) throw std::runtime_error("twoFrames: the tracker did not return both images");
+  return {std::move(*fa), std::move(*fb)};
+}
+
+// Mean reprojection error [px] of the matches at the camera pose T_wc (0 for none).
+double meanReprojectionPx(const CameraModel& cam, const std::vector<VisualObservation>& obs, const Pose& T_wc) {
+  double sum = 0;
+  for (const auto& ob : obs) {
+    const Vec3 c = T_wc.inverse() * ob.p_world;
+    sum += cam.fx * (Vec2(c.x() / c.z(), c.y() / c.z()) - ob.xn).norm();
+  }
+  return obs.empty() ? 0.0 : sum / static_cast<double>(obs.size());
+}
+
 TEST(VisualAid, DepthFromPointsIntersectsTheLocalPlane) {
   const CameraModel cam = testCamera();
   // A plane tilted by 30 deg about the camera's y axis through (0, 0, 1).
@@ -86,39 +113,136 @@ TEST(VisualAid, DepthFromPointsIntersectsTheLocalPlane) {
   EXPECT_FALSE(none[1].allFinite());
 }
 
+// Map-like points: a 5 cm grid on the plane z = 1 (world), in the camera frame.
+std::vector<Vec3> coarsePlanePoints(const Pose& T_wc, double z_world = 1.0) {
+  std::vector<Vec3> pts;
+  const Pose T_cw = T_wc.inverse();
+  for (double y = -0.6; y <= 0.6; y += 0.05)
+    for (double x = -0.8; x <= 0.8; x += 0.05) pts.push_back(T_cw * Vec3(x, y, z_world));
+  return pts;
+}
+
+TEST(VisualAid, FrontLayerHidesTheSurfaceBehind) {
+  const CameraModel cam = testCamera();
+  // The visible plane at z = 1 and, 0.6 m behind it, another one (the far side of a member, which
+  // a map holds and which projects into the same pixels).
+  std::vector<Vec3> pts = coarsePlanePoints(Pose::Identity(), 1.0);
+  for (const auto& p : coarsePlanePoints(Pose::Identity(), 1.6)) pts.push_back(p);
+  const std::vector<Vec2> px = {{320, 240}, {150, 400}};
+  std::vector<Vec2> xn;
+  for (const auto& p : px) xn.emplace_back((p.x() - cam.cx) / cam.fx, (p.y() - cam.cy) / cam.fy);
+  const std::vector<Vec3> mixed = depthFromPoints(px, xn, cam, pts, 128, 6, 0.01);
+  EXPECT_FALSE(mixed[0].allFinite());  // two layers: not a plane
+  const std::vector<Vec3> front = depthFromPoints(px, xn, cam, pts, 128, 6, 0.01, 0.15);
+  for (const auto& d : front) {
+    ASSERT_TRUE(d.allFinite());
+    EXPECT_NEAR(d.z(), 1.0, 1e-6);
+  }
+}
+
+TEST(VisualAid, MapGivesTheDepthWhereTheScanHasNone) {
+  // A surface inside the LiDAR's minimum range: the scan has no points in view, the map has them
+  // (5 cm voxels) from earlier, farther poses.
+  const CameraModel cam = testCamera();
+  LioOptions o;
+  o.visual_image_width_px = 640;
+  const cv::Mat tex = planeTexture();
+  const Pose T_a = Pose::Identity(), T_b = secondView();
+  for (const bool use_map : {false, true}) {
+    o.visual_map_depth = use_map;
+    VisualTracker tr(o, cam, Pose::Identity(), 0.0);
+    auto [fa, fb] = twoFrames(tr, renderPlane(tex, cam, T_a), renderPlane(tex, cam, T_b));
+    int calls = 0;
+    tr.anchor(fa, T_a, {}, [&] {
+      ++calls;
+      return coarsePlanePoints(T_a);
+    });
+    if (!use_map) {
+      EXPECT_EQ(calls, 0);
+      EXPECT_EQ(tr.stats().anchored_images, 0u);
+      EXPECT_TRUE(tr.match(fb, T_b).empty());
+      continue;
+    }
+    EXPECT_EQ(calls, 1);
+    EXPECT_EQ(tr.stats().anchored_images, 1u);
+    EXPECT_EQ(tr.stats().map_depth_images, 1u);
+    EXPECT_GE(tr.stats().map_depth_points, 100u);
+    const Pose T_pred = makePose(T_b.rotation(), T_b.translation() + Vec3(0.01, 0, 0));
+    const std::vector<VisualObservation> obs = tr.match(fb, T_pred);
+    ASSERT_GE(obs.size(), 100u);
+    EXPECT_LT(meanReprojectionPx(cam, obs, T_b), 1.0);
+  }
+  // Where the scan gives enough corners a depth, the map is not asked.
+  VisualTracker tr(o, cam, Pose::Identity(), 0.0);
+  tr.addImage({1'000'000'000, renderPlane(tex, cam, T_a)});
+  int calls = 0;
+  tr.anchor(*tr.takeFrame(0, 1'500'000'000), T_a, planePoints(T_a), [&] {
+    ++calls;
+    return std::vector<Vec3>{};
+  });
+  EXPECT_EQ(calls, 0);
+  EXPECT_EQ(tr.stats().map_depth_images, 0u);
+}
+
+// A headlight that moves with the camera on faint texture: its falloff, not the grain, dominates
+// the image, and Lucas-Kanade follows the light. The high-pass image tracks the grain.
+TEST(VisualAid, HighPassTracksFaintTextureUnderAMovingHeadlight) {
+  const CameraModel cam = testCamera();
+  const cv::Mat tex = planeTexture();
+  const Pose T_a = Pose::Identity();
+  const Pose T_b = makePose(expSO3(Vec3(0.0, 0.01, 0.0)), Vec3(0.08, 0.01, 0.0));
+  cv::Mat light(cam.height, cam.width, CV_32F);
+  for (int v = 0; v < cam.height; ++v)
+    for (int u = 0; u < cam.width; ++u) {
+      const double r2 = (u - 300.0) * (u - 300.0) + (v - 220.0) * (v - 220.0);
+      light.at<float>(v, u) = static_cast<float>(0.25 + 0.75 * std::exp(-r2 / (2.0 * 180.0 * 180.0)));
+    }
+  auto lit = [&](const Pose& T) {
+    cv::Mat img;
+    renderPlane(tex, cam, T).convertTo(img, CV_32F, 0.12, 110.0);  // faint grain around grey 125
+    cv::Mat out;
+    cv::multiply(img, light, img);
+    img.convertTo(out, CV_8U);
+    return out;
+  };
+  std::size_t inliers[2] = {0, 0};
+  double err[2] = {0, 0};
+  for (int k = 0; k < 2; ++k) {
+    LioOptions o;
+    o.visual_image_width_px = 640;
+    o.visual_highpass_sigma_px = k == 0 ? 0.0 : LioOptions{}.visual_highpass_sigma_px;
+    VisualTracker tr(o, cam, Pose::Identity(), 0.0);
+    auto [fa, fb] = twoFrames(tr, lit(T_a), lit(T_b));
+    tr.anchor(fa, T_a, planePoints(T_a));
+    const Pose T_pred = makePose(T_b.rotation(), T_b.translation() + Vec3(0.005, 0, 0));
+    const std::vector<VisualObservation> obs = tr.match(fb, T_pred);
+    inliers[k] = obs.size();
+    err[k] = meanReprojectionPx(cam, obs, T_b);
+    std::printf("high-pass sigma %.0f px: %zu inliers, %.2f px from the true pose\n", o.visual_highpass_sigma_px,
+                inliers[k], err[k]);
+  }
+  EXPECT_GE(inliers[1], 100u);
+  EXPECT_LT(err[1], 1.0);
+  EXPECT_GT(inliers[1], 2 * inliers[0]);
+}
+
 TEST(VisualAid, MatchesGiveReprojectionsOfTheTruePose) {
   const CameraModel cam = testCamera();
   LioOptions o;
   o.visual_image_width_px = 640;
   const cv::Mat tex = planeTexture();
-  const Pose T_a = Pose::Identity();
-  const Pose T_b = makePose(expSO3(Vec3(0.01, -0.02, 0.005)), Vec3(0.06, 0.02, 0.01));
+  const Pose T_a = Pose::Identity(), T_b = secondView();
   VisualTracker tr(o, cam, Pose::Identity(), 0.0);
   EXPECT_TRUE(tr.match(VisualFrame{}, T_a).empty());  // no anchor yet
-  tr.addImage({1'000'000'000, renderPlane(tex, cam, T_a)});
-  tr.addImage({2'000'000'000, renderPlane(tex, cam, T_b)});
-  auto fa = tr.takeFrame(0, 1'500'000'000);
-  auto fb = tr.takeFrame(1'500'000'000, 2'500'000'000);
-  ASSERT_TRUE(fa && fb);
-  tr.anchor(*fa, T_a, planePoints(T_a));
+  auto [fa, fb] = twoFrames(tr, renderPlane(tex, cam, T_a), renderPlane(tex, cam, T_b));
+  tr.anchor(fa, T_a, planePoints(T_a));
   EXPECT_EQ(tr.stats().anchored_images, 1u);
   // Predicted 1 cm and 0.5 deg off the truth: the inliers fit the true pose to a fraction of a pixel.
   const Pose T_pred = makePose(T_b.rotation() * expSO3(Vec3(0.0087, 0, 0)), T_b.translation() + Vec3(0.01, 0, 0));
-  const std::vector<VisualObservation> obs = tr.match(*fb, T_pred);
+  const std::vector<VisualObservation> obs = tr.match(fb, T_pred);
   ASSERT_GE(obs.size(), 100u);
-  double err_true = 0, err_pred = 0;
-  auto reproj = [&](const Pose& T_wc, const VisualObservation& ob) {
-    const Vec3 c = T_wc.inverse() * ob.p_world;
-    return cam.fx * (Vec2(c.x() / c.z(), c.y() / c.z()) - ob.xn).norm();
-  };
-  for (const auto& ob : obs) {
-    err_true += reproj(T_b, ob);
-    err_pred += reproj(T_pred, ob);
-  }
-  err_true /= static_cast<double>(obs.size());
-  err_pred /= static_cast<double>(obs.size());
-  EXPECT_LT(err_true, 1.0);
-  EXPECT_GT(err_pred, 3.0);
+  EXPECT_LT(meanReprojectionPx(cam, obs, T_b), 1.0);
+  EXPECT_GT(meanReprojectionPx(cam, obs, T_pred), 3.0);
   EXPECT_EQ(tr.stats().matched_images, 1u);
 }
 

@@ -209,6 +209,27 @@ std::vector<Vec3> VoxelMap::points() const {
   return all;
 }
 
+void VoxelMap::pointsWithin(const Vec3& center, double radius, std::vector<Vec3>& out) const {
+  out.clear();
+  if (!(radius > 0) || cells_.empty() || !center.allFinite()) return;
+  const double r2 = radius * radius;
+  int lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = floorDivInt(floorDiv(center(a) - radius, inv_voxel_), ratio_);
+    hi[a] = floorDivInt(floorDiv(center(a) + radius, inv_voxel_), ratio_);
+  }
+  for (int x = lo[0]; x <= hi[0]; ++x)
+    for (int y = lo[1]; y <= hi[1]; ++y)
+      for (int z = lo[2]; z <= hi[2]; ++z) {
+        const Slot* c = findSlot(packVoxelKey(x, y, z));
+        if (!c) continue;
+        for (std::uint32_t j = 0; j < c->n; ++j) {
+          const Vec3 p = c->pts[j].cast<double>();
+          if ((p - center).squaredNorm() <= r2) out.push_back(p);
+        }
+      }
+}
+
 std::size_t VoxelMap::removeFarther(const Vec3& center, double radius) {
   std::size_t removed = 0, kept = 0;
   for (std::size_t i = 0; i < cells_.size(); ++i) {

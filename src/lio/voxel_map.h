@@ -44,6 +44,9 @@ class VoxelMap {
   double cellSize() const { return cell_; }
   /// Every map point (order unspecified).
   std::vector<Vec3> points() const;
+  /// The map points within `radius` [m] of `center` (order unspecified); `out` is cleared first.
+  /// Visits only the cells of the enclosing cube, not the whole map.
+  void pointsWithin(const Vec3& center, double radius, std::vector<Vec3>& out) const;
   /// Drops cells whose centre is farther than `radius` [m] from `center` (local-map window).
   std::size_t removeFarther(const Vec3& center, double radius);
 

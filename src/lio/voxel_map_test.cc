@@ -73,6 +73,31 @@ TEST(VoxelMap, EmptyAndInvalid) {
   EXPECT_THROW(VoxelMap(0.01, 0.05, 0), std::invalid_argument);
 }
 
+TEST(VoxelMap, PointsWithinMatchesBruteForce) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  VoxelMap map(0.02, 0.08);
+  std::vector<Vec3> pts;
+  for (int i = 0; i < 30000; ++i) pts.emplace_back(u(rng), u(rng), u(rng));
+  map.insert(pts);
+  const std::vector<Vec3> stored = map.points();
+  std::vector<Vec3> got;
+  for (int trial = 0; trial < 50; ++trial) {
+    const Vec3 c(u(rng), u(rng), u(rng));
+    const double r = 0.05 + 0.3 * std::abs(u(rng));
+    map.pointsWithin(c, r, got);
+    std::size_t expected = 0;
+    for (const auto& p : stored) expected += (p - c).squaredNorm() <= r * r;
+    ASSERT_EQ(got.size(), expected) << "trial " << trial;
+    for (const auto& p : got) EXPECT_LE((p - c).norm(), r + 1e-12);
+  }
+  map.pointsWithin(Vec3::Zero(), 0.0, got);
+  EXPECT_TRUE(got.empty());
+  VoxelMap empty(0.02, 0.08);
+  empty.pointsWithin(Vec3::Zero(), 1.0, got);
+  EXPECT_TRUE(got.empty());
+}
+
 TEST(VoxelMap, RemoveFarther) {
   VoxelMap map(0.1, 0.2);
   map.insert({Vec3(0, 0, 0), Vec3(5, 0, 0), Vec3(10, 0, 0)});
