@@ -143,6 +143,9 @@ struct LioOptions {
   double visual_huber_px = 2.0;        ///< [px of the feature image] Huber threshold of the residuals
   int visual_min_inliers = 15;         ///< fewer PnP inliers (or anchored points): no visual residuals
   double visual_max_rotation_deg = 3.0;///< [deg] PnP rotation farther from the prediction: matches rejected
+  /// Where too few corners track from the predicted pose, retry from the whole image's shift (phase
+  /// correlation): a moving start leaves the velocity unknown, and the prediction far off.
+  bool visual_global_shift_fallback = true;
   double visual_depth_radius_px = 48;  ///< [px of the feature image] LiDAR points this close to a feature fit its plane
   double visual_depth_max_rms_m = 0.01;///< [m] flatness of that plane
   double visual_max_anchor_age_s = 3.0;///< [s] an anchor older than this is replaced even by a poorly anchored image
@@ -241,6 +244,7 @@ void visitFields(LioOptions& o, V& v) {
   v("visual_huber_px", o.visual_huber_px, "[px of the feature image] Huber threshold");
   v("visual_min_inliers", o.visual_min_inliers, "fewer inliers: no visual residuals");
   v("visual_max_rotation_deg", o.visual_max_rotation_deg, "[deg] PnP rotation this far from the prediction: rejected");
+  v("visual_global_shift_fallback", o.visual_global_shift_fallback, "retry tracking from the whole image's shift where the prediction fails");
   v("visual_depth_radius_px", o.visual_depth_radius_px, "[px of the feature image] LiDAR points this close fit the feature's plane");
   v("visual_depth_max_rms_m", o.visual_depth_max_rms_m, "[m] flatness of that plane");
   v("visual_max_anchor_age_s", o.visual_max_anchor_age_s, "[s] older anchors are replaced by any image");

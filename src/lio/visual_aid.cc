@@ -84,23 +84,17 @@ std::optional<VisualFrame> VisualTracker::takeFrame(TimeNs t0, TimeNs t1) {
   return out;
 }
 
-std::vector<VisualObservation> VisualTracker::match(const VisualFrame& frame, const Pose& T_world_camera) {
-  std::vector<VisualObservation> obs;
-  if (!anchor_ || anchor_->p_world.size() < static_cast<std::size_t>(o_.visual_min_inliers) || frame.grey.empty())
-    return obs;
-  // The anchor's points where the predicted pose puts them (the initial flow), then pyramidal
-  // Lucas-Kanade from the anchor image into this one and back (forward-backward check).
-  const Pose T_cw = T_world_camera.inverse();
-  std::vector<cv::Point2f> p0, p1;
-  std::vector<std::size_t> idx;
-  for (std::size_t i = 0; i < anchor_->p_world.size(); ++i) {
-    const auto q = reduced_.project(T_cw * anchor_->p_world[i], 0.05);
-    if (!q || !reduced_.inImage(*q, 2.0)) continue;
-    p0.emplace_back(static_cast<float>(anchor_->px[i].x()), static_cast<float>(anchor_->px[i].y()));
-    p1.emplace_back(static_cast<float>(q->x()), static_cast<float>(q->y()));
-    idx.push_back(i);
-  }
-  if (static_cast<int>(p0.size()) < o_.visual_min_inliers) return obs;
+std::size_t VisualTracker::track(const VisualFrame& frame, const std::vector<std::size_t>& idx,
+                                 std::vector<cv::Point2f> p1, std::vector<cv::Point3d>& X,
+                                 std::vector<cv::Point2d>& x) const {
+  // Pyramidal Lucas-Kanade from the anchor image into this one, from the initial flow p1, and
+  // back (forward-backward check).
+  X.clear();
+  x.clear();
+  std::vector<cv::Point2f> p0;
+  p0.reserve(idx.size());
+  for (std::size_t i : idx) p0.emplace_back(static_cast<float>(anchor_->px[i].x()), static_cast<float>(anchor_->px[i].y()));
+  if (static_cast<int>(p0.size()) < o_.visual_min_inliers) return 0;
   const cv::Size win(o_.visual_window_px, o_.visual_window_px);
   const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
   std::vector<uchar> st1, st2;
@@ -110,8 +104,6 @@ std::vector<VisualObservation> VisualTracker::match(const VisualFrame& frame, co
   std::vector<cv::Point2f> back = p0;
   cv::calcOpticalFlowPyrLK(frame.grey, anchor_->grey, p1, back, st2, err, win, o_.visual_pyramid_levels, term,
                            cv::OPTFLOW_USE_INITIAL_FLOW);
-  std::vector<cv::Point3d> X;
-  std::vector<cv::Point2d> x;
   const double fb2 = o_.visual_fb_max_px * o_.visual_fb_max_px;
   for (std::size_t k = 0; k < p0.size(); ++k) {
     if (!st1[k] || !st2[k]) continue;
@@ -125,7 +117,13 @@ std::vector<VisualObservation> VisualTracker::match(const VisualFrame& frame, co
     X.emplace_back(P.x(), P.y(), P.z());
     x.emplace_back(u->x(), u->y());
   }
-  if (static_cast<int>(X.size()) < o_.visual_min_inliers) return obs;
+  return X.size();
+}
+
+bool VisualTracker::solvePose(const std::vector<cv::Point3d>& X, const std::vector<cv::Point2d>& x, const Pose& T_cw,
+                              std::vector<int>& inliers) const {
+  inliers.clear();
+  if (static_cast<int>(X.size()) < o_.visual_min_inliers) return false;
   // PnP-RANSAC in normalised coordinates, started from the predicted pose.
   cv::Mat rvec, tvec;
   {
@@ -137,21 +135,59 @@ std::vector<VisualObservation> VisualTracker::match(const VisualFrame& frame, co
     tvec = (cv::Mat_<double>(3, 1) << T_cw.translation().x(), T_cw.translation().y(), T_cw.translation().z());
   }
   const double f = featureFocal();
-  std::vector<int> inliers;
   const bool ok = cv::solvePnPRansac(X, x, cv::Mat::eye(3, 3, CV_64F), cv::noArray(), rvec, tvec, true, 200,
                                      static_cast<float>(o_.visual_ransac_px / f), 0.999, inliers, cv::SOLVEPNP_ITERATIVE);
-  if (!ok || static_cast<int>(inliers.size()) < o_.visual_min_inliers) return obs;
+  if (!ok || static_cast<int>(inliers.size()) < o_.visual_min_inliers) return false;
   // The RANSAC pose must agree with the prediction in rotation (the IMU's rotation is good over a
   // second): a pose far off means tracks on a repeated pattern.
-  {
-    cv::Mat Rm;
-    cv::Rodrigues(rvec, Rm);
-    Mat3 R;
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) R(r, c) = Rm.at<double>(r, c);
-    const double drot = logSO3(R * T_cw.rotation().transpose()).norm();
-    if (drot > o_.visual_max_rotation_deg * kDegToRad) return obs;
+  cv::Mat Rm;
+  cv::Rodrigues(rvec, Rm);
+  Mat3 R;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) R(r, c) = Rm.at<double>(r, c);
+  return logSO3(R * T_cw.rotation().transpose()).norm() <= o_.visual_max_rotation_deg * kDegToRad;
+}
+
+std::vector<VisualObservation> VisualTracker::match(const VisualFrame& frame, const Pose& T_world_camera) {
+  std::vector<VisualObservation> obs;
+  if (!anchor_ || anchor_->p_world.size() < static_cast<std::size_t>(o_.visual_min_inliers) || frame.grey.empty())
+    return obs;
+  // First from where the predicted pose puts the anchor's points.
+  const Pose T_cw = T_world_camera.inverse();
+  std::vector<cv::Point2f> p1;
+  std::vector<std::size_t> idx;
+  for (std::size_t i = 0; i < anchor_->p_world.size(); ++i) {
+    const auto q = reduced_.project(T_cw * anchor_->p_world[i], 0.05);
+    if (!q || !reduced_.inImage(*q, 2.0)) continue;
+    p1.emplace_back(static_cast<float>(q->x()), static_cast<float>(q->y()));
+    idx.push_back(i);
   }
+  std::vector<cv::Point3d> X;
+  std::vector<cv::Point2d> x;
+  std::vector<int> inliers;
+  track(frame, idx, p1, X, x);
+  bool ok = solvePose(X, x, T_cw, inliers);
+  if (!ok && o_.visual_global_shift_fallback) {
+    // The prediction is too far off for Lucas-Kanade (a moving start leaves the velocity unknown,
+    // and in a tunnel nothing else corrects it): start from the whole image's shift instead
+    // (phase correlation of the two high-passed images).
+    cv::Mat a, b;
+    anchor_->grey.convertTo(a, CV_32F);
+    frame.grey.convertTo(b, CV_32F);
+    const cv::Point2d shift = cv::phaseCorrelate(a, b);
+    p1.clear();
+    idx.clear();
+    for (std::size_t i = 0; i < anchor_->px.size(); ++i) {
+      const Vec2 q(anchor_->px[i].x() + shift.x, anchor_->px[i].y() + shift.y);
+      if (!reduced_.inImage(q, 2.0)) continue;
+      p1.emplace_back(static_cast<float>(q.x()), static_cast<float>(q.y()));
+      idx.push_back(i);
+    }
+    ++stats_.shift_fallbacks;
+    track(frame, idx, p1, X, x);
+    ok = solvePose(X, x, T_cw, inliers);
+  }
+  if (!ok) return obs;
   obs.reserve(inliers.size());
   for (int i : inliers) obs.push_back({Vec3(X[i].x, X[i].y, X[i].z), Vec2(x[i].x, x[i].y)});
   ++stats_.matched_images;

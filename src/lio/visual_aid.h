@@ -51,6 +51,7 @@ struct VisualAidStats {
   std::size_t anchored_images = 0; ///< images anchored with >= visual_min_inliers 3D points
   std::size_t map_depth_images = 0;///< anchored images whose corners took depth from the map
   std::size_t map_depth_points = 0;///< corners given a depth by the map (over all images)
+  std::size_t shift_fallbacks = 0; ///< matches retried from the whole image's shift (prediction too far off)
   double mean_inliers = 0;         ///< over matched images
 };
 
@@ -90,6 +91,16 @@ class VisualTracker {
   std::size_t dropped() const { return dropped_; }
 
  private:
+  /// Tracks the anchor's corners `idx` from the initial flow p1 (forward-backward checked);
+  /// returns the survivors' 3D points X and normalised coordinates x.
+  std::size_t track(const VisualFrame& frame, const std::vector<std::size_t>& idx, std::vector<cv::Point2f> p1,
+                    std::vector<cv::Point3d>& X, std::vector<cv::Point2d>& x) const;
+
+  /// PnP-RANSAC of the tracks around the predicted T_cw; false for too few inliers or a rotation
+  /// farther than visual_max_rotation_deg from the prediction.
+  bool solvePose(const std::vector<cv::Point3d>& X, const std::vector<cv::Point2d>& x, const Pose& T_cw,
+                 std::vector<int>& inliers) const;
+
   LioOptions o_;
   CameraModel camera_;   ///< full resolution
   CameraModel reduced_;  ///< the feature image's model

@@ -246,6 +246,31 @@ TEST(VisualAid, MatchesGiveReprojectionsOfTheTruePose) {
   EXPECT_EQ(tr.stats().matched_images, 1u);
 }
 
+// A prediction 25 cm off (a moving start: the velocity unknown) puts the anchor's points 125 px
+// from where they are; tracking then restarts from the whole image's shift.
+TEST(VisualAid, FarOffPredictionFallsBackToTheImageShift) {
+  const CameraModel cam = testCamera();
+  const cv::Mat tex = planeTexture();
+  const Pose T_a = Pose::Identity(), T_b = secondView();
+  const Pose T_pred = makePose(T_b.rotation(), T_b.translation() + Vec3(0.25, 0, 0));
+  for (const bool fallback : {false, true}) {
+    LioOptions o;
+    o.visual_image_width_px = 640;
+    o.visual_global_shift_fallback = fallback;
+    VisualTracker tr(o, cam, Pose::Identity(), 0.0);
+    auto [fa, fb] = twoFrames(tr, renderPlane(tex, cam, T_a), renderPlane(tex, cam, T_b));
+    tr.anchor(fa, T_a, planePoints(T_a));
+    const std::vector<VisualObservation> obs = tr.match(fb, T_pred);
+    EXPECT_EQ(tr.stats().shift_fallbacks, fallback ? 1u : 0u);
+    if (!fallback) {
+      EXPECT_TRUE(obs.empty());
+      continue;
+    }
+    ASSERT_GE(obs.size(), 100u);
+    EXPECT_LT(meanReprojectionPx(cam, obs, T_b), 1.0);
+  }
+}
+
 TEST(VisualAid, TakeFramePicksTheScanIntervalAndCountsTheRest) {
   const CameraModel cam = testCamera();
   VisualTracker tr(LioOptions{}, cam, Pose::Identity(), 0.01);  // camera clock 10 ms behind the IMU
