@@ -84,9 +84,8 @@ std::optional<VisualFrame> VisualTracker::takeFrame(TimeNs t0, TimeNs t1) {
   return out;
 }
 
-std::size_t VisualTracker::track(const VisualFrame& frame, const std::vector<std::size_t>& idx,
-                                 std::vector<cv::Point2f> p1, std::vector<cv::Point3d>& X,
-                                 std::vector<cv::Point2d>& x) const {
+void VisualTracker::track(const VisualFrame& frame, const std::vector<std::size_t>& idx, std::vector<cv::Point2f> p1,
+                          std::vector<cv::Point3d>& X, std::vector<cv::Point2d>& x) const {
   // Pyramidal Lucas-Kanade from the anchor image into this one, from the initial flow p1, and
   // back (forward-backward check).
   X.clear();
@@ -94,7 +93,7 @@ std::size_t VisualTracker::track(const VisualFrame& frame, const std::vector<std
   std::vector<cv::Point2f> p0;
   p0.reserve(idx.size());
   for (std::size_t i : idx) p0.emplace_back(static_cast<float>(anchor_->px[i].x()), static_cast<float>(anchor_->px[i].y()));
-  if (static_cast<int>(p0.size()) < o_.visual_min_inliers) return 0;
+  if (static_cast<int>(p0.size()) < o_.visual_min_inliers) return;
   const cv::Size win(o_.visual_window_px, o_.visual_window_px);
   const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
   std::vector<uchar> st1, st2;
@@ -117,7 +116,6 @@ std::size_t VisualTracker::track(const VisualFrame& frame, const std::vector<std
     X.emplace_back(P.x(), P.y(), P.z());
     x.emplace_back(u->x(), u->y());
   }
-  return X.size();
 }
 
 bool VisualTracker::solvePose(const std::vector<cv::Point3d>& X, const std::vector<cv::Point2d>& x, const Pose& T_cw,
@@ -170,7 +168,7 @@ std::vector<VisualObservation> VisualTracker::match(const VisualFrame& frame, co
   if (!ok && o_.visual_global_shift_fallback) {
     // The prediction is too far off for Lucas-Kanade (a moving start leaves the velocity unknown,
     // and in a tunnel nothing else corrects it): start from the whole image's shift instead
-    // (phase correlation of the two high-passed images).
+    // (phase correlation of the two feature images, high-passed by default).
     cv::Mat a, b;
     anchor_->grey.convertTo(a, CV_32F);
     frame.grey.convertTo(b, CV_32F);

@@ -91,10 +91,10 @@ class VisualTracker {
   std::size_t dropped() const { return dropped_; }
 
  private:
-  /// Tracks the anchor's corners `idx` from the initial flow p1 (forward-backward checked);
-  /// returns the survivors' 3D points X and normalised coordinates x.
-  std::size_t track(const VisualFrame& frame, const std::vector<std::size_t>& idx, std::vector<cv::Point2f> p1,
-                    std::vector<cv::Point3d>& X, std::vector<cv::Point2d>& x) const;
+  /// Tracks the anchor's corners `idx` from the initial flow p1 (forward-backward checked); the
+  /// survivors' 3D points go to X and their normalised coordinates to x.
+  void track(const VisualFrame& frame, const std::vector<std::size_t>& idx, std::vector<cv::Point2f> p1,
+             std::vector<cv::Point3d>& X, std::vector<cv::Point2d>& x) const;
 
   /// PnP-RANSAC of the tracks around the predicted T_cw; false for too few inliers or a rotation
   /// farther than visual_max_rotation_deg from the prediction.
