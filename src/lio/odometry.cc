@@ -37,6 +37,9 @@ inline Vec3 rotateByExp(const Vec3& theta, const Vec3& v) {
 
 constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
 
+// Recent scans kept out of the map whose points still give the camera aid depth.
+constexpr std::size_t kCameraDepthUnmappedScans = 10;
+
 double cpuMs() { return 1e3 * static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
 
 double elapsedMs(std::chrono::steady_clock::time_point t0) {
@@ -217,7 +220,13 @@ void LidarInertialOdometry::propagateTo(double t_target, ScanStats& stats, std::
       if (segs)
         segs->push_back({t_state_, x_.R, x_.p, x_.v, x_.R * expSO3(0.5 * h * (gyro - x_.bg)) * (acc - x_.ba) + x_.g,
                          gyro - x_.bg});
-      propagate(x_, P_, gyro, acc, h, o_);
+      if (o_.smooth) {
+        Eigen::Matrix<double, kBaseDim, kBaseDim> F;
+        propagate(x_, P_, gyro, acc, h, o_, &F);
+        phi_ = F * phi_;
+      } else {
+        propagate(x_, P_, gyro, acc, h, o_);
+      }
       t_state_ += h;
     }
     t_state_ = t_next;
@@ -298,8 +307,18 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   std::vector<Segment> segs;
   std::vector<std::pair<double, Pose>> poses;
   if (!have_prev_scan_) poses.emplace_back(t_state_, x_.T_world_imu());
+  phi_.setIdentity();
   propagateTo(t_max, st, &segs, &poses);
   if (poses.empty() || poses.back().first < t_max) poses.emplace_back(t_max, x_.T_world_imu());
+  FilterStep step;  // for the backward pass (LioOptions::smooth)
+  if (o_.smooth) {
+    step.scan = st.index;
+    step.t = st.end_time;
+    step.prior = x_;
+    step.P_prior = P_;
+    step.Phi = Eigen::MatrixXd::Identity(dim_, dim_);
+    if (have_prev_scan_) step.Phi.topLeftCorner(kBaseDim, kBaseDim) = phi_;
+  }
 
   // --- backward propagation: every point to the LiDAR frame at the scan end (FAST-LIO sec. IV-C)
   const Mat3 Re_T = x_.R.transpose();
@@ -393,6 +412,11 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
     if (st.status == ScanStatus::kNoUpdate) ++report_.scans_no_update;
     if (st.degenerate) ++report_.scans_degenerate;
   }
+  if (o_.smooth) {
+    step.posterior = x_;
+    step.P_posterior = P_;
+    steps_.push_back(std::move(step));
+  }
   assessQuality(st);
   if (vframe) {
     // The image's corners get depth from this scan's points, placed with the posterior (or, for a
@@ -404,6 +428,11 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
     auto map_near_camera = [&] {
       std::vector<Vec3> pm;
       map_.pointsWithin(T_world_camera.translation(), o_.visual_map_range_m, pm);
+      // The recent scans kept out of the map (still, onset gate, hygiene) see the surface too.
+      const double r2 = o_.visual_map_range_m * o_.visual_map_range_m;
+      for (const auto& [t, pw] : unmapped_)
+        for (const Vec3& p : pw)
+          if ((p - T_world_camera.translation()).squaredNorm() <= r2) pm.push_back(p);
       const Pose T_camera_world = T_world_camera.inverse();
       for (auto& p : pm) p = T_camera_world * p;
       return pm;
@@ -457,6 +486,17 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
   } else {
     ++skipped_inserts_;
     ++report_.scans_not_inserted;
+  }
+  if (visual_ && o_.visual_map_depth) {
+    // Depth for the camera where the map has none yet (a moving start in a tunnel: the first
+    // scans are kept out of the map until it has moved, and the camera would have no depth).
+    while (!unmapped_.empty() && t_max - unmapped_.front().first > o_.visual_max_anchor_age_s) unmapped_.pop_front();
+    if (!st.map_inserted && st.status != ScanStatus::kMapInit) {
+      std::vector<Vec3> pw(upd.size());
+      for (std::size_t i = 0; i < upd.size(); ++i) pw[i] = R_wl * upd[i] + t_wl;
+      unmapped_.emplace_back(t_max, std::move(pw));
+      if (unmapped_.size() > kCameraDepthUnmappedScans) unmapped_.pop_front();
+    }
   }
   // Local-map window: drop cells far from the LiDAR once it moved local_map_update_m (bounded memory).
   if (o_.local_map_radius_m > 0 && (!have_window_ || (t_wl - window_center_).norm() >= o_.local_map_update_m)) {
@@ -878,7 +918,12 @@ void addRunWarnings(RunReport& r) {
 }
 
 OdometryRun::OdometryRun(const LioOptions& options, const Pose& T_imu_lidar, DenseSink sink)
-    : lio_(options, T_imu_lidar), sink_(std::move(sink)) {}
+    : lio_(options, T_imu_lidar), sink_(std::move(sink)) {
+  if (options.smooth && options.keep_dense_points && sink_)
+    throw std::invalid_argument(
+        "OdometryRun: a dense sink would get the points before the smoothing (options smooth and keep_dense_points); "
+        "map them afterwards with the smoothed trajectory (runRecordingOdometry does)");
+}
 
 void OdometryRun::setCamera(const CameraModel& camera, const Pose& T_imu_camera, double camera_time_offset_s) {
   lio_.setCamera(camera, T_imu_camera, camera_time_offset_s);
@@ -939,12 +984,38 @@ void OdometryRun::process(const LidarScan& scan) {
   }
 }
 
+void applySmoothing(const std::vector<FilterStep>& steps, TimeNs t_origin, OdometryResult& res) {
+  const SmoothingResult s = smoothSteps(steps);
+  std::vector<StampedPose> filtered, smoothed;
+  filtered.reserve(steps.size());
+  smoothed.reserve(steps.size());
+  std::vector<std::optional<Pose>> delta;  // per scan index: T_s T_f^-1 at its end
+  for (std::size_t k = 0; k < steps.size(); ++k) {
+    filtered.push_back({steps[k].t, steps[k].posterior.T_world_imu()});
+    smoothed.push_back({steps[k].t, s.states[k].T_world_imu()});
+    if (delta.size() <= steps[k].scan) delta.resize(steps[k].scan + 1);
+    delta[steps[k].scan] = smoothed.back().T * filtered.back().T.inverse();
+  }
+  if (!res.imu_trajectory.empty()) res.imu_trajectory = applyCorrections(res.imu_trajectory, filtered, smoothed);
+  res.lidar_trajectory = Trajectory(std::move(smoothed));
+  // Held dense points: each scan's were placed with its scan-end posterior (deskewed to the end).
+  for (std::size_t i = 0; i < res.dense.p_world.size(); ++i) {
+    const std::uint32_t k = res.dense_scan[i];
+    if (k >= delta.size() || !delta[k]) continue;
+    res.dense.p_world[i] = (*delta[k] * res.dense.p_world[i].cast<double>()).cast<float>();
+  }
+  res.report.smoothed = true;
+  res.report.max_smoothing_correction_m = s.max_correction_m;
+  res.report.max_smoothing_correction_rel_s = steps.empty() ? 0.0 : toSeconds(s.max_correction_t - t_origin);
+}
+
 OdometryResult OdometryRun::finish() {
   for (const auto& [scan, end] : pending_) process(scan);
   pending_.clear();
   res_.imu_trajectory = Trajectory(std::move(imu_poses_));
   res_.lidar_trajectory = Trajectory(std::move(lidar_poses_));
   res_.report = lio_.report();
+  if (lio_.options().smooth && !lio_.steps().empty()) applySmoothing(lio_.steps(), lio_.timeOrigin(), res_);
   if (!res_.lidar_trajectory.empty())
     res_.report.data_duration_s = toSeconds(res_.lidar_trajectory.endTime() - res_.lidar_trajectory.startTime());
   addRunWarnings(res_.report);

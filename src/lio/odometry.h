@@ -19,6 +19,7 @@
 #include "core/sensor_data.h"
 #include "lio/options.h"
 #include "lio/plane.h"
+#include "lio/smoother.h"
 #include "lio/state.h"
 #include "lio/visual_aid.h"
 #include "lio/voxel_map.h"
@@ -158,6 +159,9 @@ struct RunReport {
   double data_duration_s = 0;    ///< [s] covered by the processed scans
   bool camera_given = false;     ///< images were given to the odometry (the camera aid)
   VisualAidStats visual;         ///< what the camera aid did
+  bool smoothed = false;           ///< the outputs carry the smoothed trajectory (LioOptions::smooth)
+  double max_smoothing_correction_m = 0;  ///< [m] largest move of a scan-end position by the smoothing
+  double max_smoothing_correction_rel_s = 0;  ///< [s] its time, since the first IMU sample
 };
 
 class LidarInertialOdometry {
@@ -183,6 +187,9 @@ class LidarInertialOdometry {
   const VoxelMap& map() const { return map_; }
   const RunReport& report() const { return report_; }
   const LioOptions& options() const { return o_; }
+  /// Every scan with a pose, as the backward pass needs it (only with LioOptions::smooth).
+  const std::vector<FilterStep>& steps() const { return steps_; }
+  TimeNs timeOrigin() const { return t_origin_; }  ///< the first IMU sample's time
 
  private:
   struct Segment {  // constant-input piece of the forward propagation (for undistortion)
@@ -241,6 +248,9 @@ class LidarInertialOdometry {
   std::vector<Plane> buf_planes_;
   std::vector<char> buf_has_plane_;
   std::unique_ptr<VisualTracker> visual_;
+  std::vector<FilterStep> steps_;  // LioOptions::smooth
+  std::deque<std::pair<double, std::vector<Vec3>>> unmapped_;  // [s] end, world points of recent scans kept out of the map
+  Eigen::Matrix<double, kBaseDim, kBaseDim> phi_;  // transition since the last posterior
 };
 
 /// Appends the run-level warnings (skipped scans, IMU gaps, ill-conditioned updates) to r.warnings.
@@ -274,6 +284,10 @@ class OdometryRun {
   void addImage(const ImageFrame& frame);
   void addScan(const LidarScan& scan);
   std::size_t scans() const { return index_; }
+  /// The filter's T_imu_lidar at the end (the given one unless LioOptions::estimate_extrinsic).
+  Pose T_imu_lidar() const { return lio_.state().T_imu_lidar(); }
+  /// With LioOptions::smooth, trajectories and held dense points are the smoothed ones (the
+  /// constructor refuses a dense sink then: its points would be the filter's).
   OdometryResult finish();
 
  private:
@@ -287,6 +301,11 @@ class OdometryRun {
   std::vector<StampedPose> imu_poses_, lidar_poses_;
   std::size_t index_ = 0;
 };
+
+/// The backward pass (lio/smoother.h) over a run's steps (LidarInertialOdometry::steps()): the
+/// lidar-rate trajectory becomes the smoothed scan-end poses, the IMU-rate one and the held dense
+/// points (by OdometryResult::dense_scan) are moved with the corrections; the report says so.
+void applySmoothing(const std::vector<FilterStep>& steps, TimeNs t_origin, OdometryResult& res);
 
 /// Offline run over a whole recording (IMU first, then the scans in order).
 OdometryResult runOdometry(const std::vector<LidarScan>& scans, const std::vector<ImuSample>& imu,

@@ -157,6 +157,12 @@ struct LioOptions {
   double visual_map_front_layer_m = 0.15;     ///< [m] map points farther than this behind the nearest are hidden
   double visual_map_range_m = 2.5;            ///< [m] map points within this distance of the camera are offered
 
+  // --- smoothing (lio/smoother.h)
+  /// Rauch-Tung-Striebel backward pass over the whole run: the written trajectory and the dense
+  /// map use the smoothed poses, so that a late correction is spread over the poses it belongs to
+  /// instead of landing on one as a jump. Off: the causal filter's poses (as FAST-LIO2).
+  bool smooth = true;
+
   // --- outputs
   bool keep_dense_points = true;  ///< collect every undistorted point in the world frame
   int dense_stride = 1;           ///< keep every n-th dense point (1 = all)
@@ -253,6 +259,7 @@ void visitFields(LioOptions& o, V& v) {
   v("visual_map_depth_radius_px", o.visual_map_depth_radius_px, "[px of the feature image] map points this close fit the plane");
   v("visual_map_front_layer_m", o.visual_map_front_layer_m, "[m] map points this far behind the nearest are hidden");
   v("visual_map_range_m", o.visual_map_range_m, "[m] map points this close to the camera are offered");
+  v("smooth", o.smooth, "smooth the trajectory with a backward pass (the map and outputs use it)");
   v("keep_dense_points", o.keep_dense_points, "collect the dense map (needed by cleaning)");
   v("dense_stride", o.dense_stride, "keep every n-th dense point");
 }

@@ -93,7 +93,12 @@ RecordingOdometry runRecordingOdometry(const std::string& recording, const Pose&
     TrajectoryMapRun run(o.trajectory, T_imu_lidar, o.lio, o.dense_sink);
     streamScans(run);
   } else {
-    OdometryRun run(o.lio, T_imu_lidar, o.dense_sink);
+    // With smoothing, the map is built afterwards from the smoothed trajectory (a third pass over
+    // the file): the filter's own points would carry its jumps.
+    const bool map_after = o.lio.smooth && o.lio.keep_dense_points;
+    LioOptions filter_options = o.lio;
+    if (map_after) filter_options.keep_dense_points = false;
+    OdometryRun run(filter_options, T_imu_lidar, map_after ? DenseSink{} : o.dense_sink);
     if (o.camera && o.lio.visual_aid) {
       run.setCamera(o.camera->camera, o.camera->T_imu_camera(), o.camera->camera_time_offset);
       ro.read_images = true;
@@ -103,6 +108,17 @@ RecordingOdometry runRecordingOdometry(const std::string& recording, const Pose&
     for (const auto& s : imu) run.addImu(s);
     imu = {};
     streamScans(run);
+    if (map_after && !r.odometry.imu_trajectory.empty()) {
+      ScopedStep map_step("odometry/map with the smoothed trajectory");
+      TrajectoryMapRun mapper(r.odometry.imu_trajectory, run.T_imu_lidar(), o.lio, o.dense_sink);
+      h.on_image = nullptr;
+      ro.read_images = false;
+      h.on_scan = [&](const LidarScan& s) { mapper.addScan(s); };
+      mergeReport(r.read, io::streamRecording(recording, h, ro));
+      OdometryResult mapped = mapper.finish();
+      r.odometry.dense = std::move(mapped.dense);
+      r.odometry.dense_scan = std::move(mapped.dense_scan);
+    }
   }
   bar.finish(scans);
   return r;

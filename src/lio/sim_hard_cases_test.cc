@@ -278,3 +278,31 @@ TEST(SimHardCases, MovingStartFallsBackWithWarning) {
 
 }  // namespace
 }  // namespace crackscan::lio
+
+namespace crackscan::lio {
+namespace {
+
+// A walk that starts moving inside the tunnel lining, with the camera: nothing but the camera
+// sees the motion along the axis. Its depth comes from the recent scans while the map still waits
+// for the walk (map_onset_motion_m), and the backward pass (LioOptions::smooth) carries the
+// camera's first corrections back to the first poses instead of leaving a jump.
+TEST(SimHardCases, TunnelMovingStartHasNoJump) {
+  simcases::SimCase c = simcases::makeCase("tunnel", 8.0, 0.0);
+  c.name = "tunnel, moving start, camera";
+  c.camera_rate_hz = 2.0;
+  LioOptions causal = closeRangeOptions();
+  causal.smooth = false;
+  const SimCaseResult filter = run(c, causal);
+  const SimCaseResult r = run(c);
+  EXPECT_TRUE(r.res.report.smoothed);
+  EXPECT_FALSE(filter.res.report.smoothed);
+  EXPECT_GT(r.res.report.visual.updates, 10u);
+  // The filter alone: 3.0 mm when the camera's first corrections land; smoothed 0.8 mm.
+  EXPECT_LT(r.max_jump_m, 0.002);
+  EXPECT_LE(r.max_jump_m, filter.max_jump_m);
+  EXPECT_LT(r.eval.ate_raw.rmse_m, 0.01);
+  EXPECT_LE(r.eval.ate_raw.rmse_m, filter.eval.ate_raw.rmse_m);
+}
+
+}  // namespace
+}  // namespace crackscan::lio

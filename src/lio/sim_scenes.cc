@@ -156,6 +156,8 @@ SimCaseResult runCase(const SimCase& c, const LioOptions& options) {
   }
   r.res.lidar_trajectory = Trajectory(est);
   r.res.report = lio.report();
+  if (options.smooth && !lio.steps().empty()) applySmoothing(lio.steps(), lio.timeOrigin(), r.res);
+  est = r.res.lidar_trajectory.poses();
   addRunWarnings(r.res.report);
 
   // Truth in the estimator's world (the first IMU frame).

@@ -216,7 +216,7 @@ Eigen::Matrix<double, kBaseDim, kBaseDim> transitionMatrix(const NavState& x, co
 }
 
 void propagate(NavState& x, Eigen::MatrixXd& P, const Vec3& gyro, const Vec3& acc, double dt,
-               const LioOptions& o) {
+               const LioOptions& o, Eigen::Matrix<double, kBaseDim, kBaseDim>* F_out) {
   const int n = static_cast<int>(P.rows());
   using Mat18 = Eigen::Matrix<double, kBaseDim, kBaseDim>;
   const Mat18 F = transitionMatrix(x, gyro, acc, dt);
@@ -239,6 +239,7 @@ void propagate(NavState& x, Eigen::MatrixXd& P, const Vec3& gyro, const Vec3& ac
     Pn(kBa + i, kBa + i) += qba;
   }
   P = 0.5 * (Pn + Pn.transpose());
+  if (F_out) *F_out = F;
   propagateMean(x, gyro, acc, dt);
 }
 

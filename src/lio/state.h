@@ -77,8 +77,9 @@ ImuInitResult initializeImu(const std::vector<ImuSample>& samples, const LioOpti
 
 /// Forward propagation over dt [s] with constant input (gyro, acc) in the IMU frame:
 /// x <- x boxplus (dt f(x, u)) and P <- F P F^T + Q (FAST-LIO eq. 3, 7-8).
+/// With F_out, the step's error-state transition (the 18 x 18 IMU part) is written there.
 void propagate(NavState& x, Eigen::MatrixXd& P, const Vec3& gyro, const Vec3& acc, double dt,
-               const LioOptions& options);
+               const LioOptions& options, Eigen::Matrix<double, 18, 18>* F_out = nullptr);
 /// Error-state transition F of one step (the 18 x 18 IMU part; the extrinsic is constant).
 Eigen::Matrix<double, kBaseDim, kBaseDim> transitionMatrix(const NavState& x, const Vec3& gyro,
                                                             const Vec3& acc, double dt);
