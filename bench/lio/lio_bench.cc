@@ -43,6 +43,8 @@ int main(int argc, char** argv) {
   auto* o_iters = app.add_option("--max-iterations", iters, "LioOptions.max_iterations");
   auto* o_cell = app.add_option("--map-cell-m", cell, "[m] LioOptions.map_cell_m");
   auto* o_research = app.add_option("--research-trans-m", research, "[m] LioOptions.research_trans_m");
+  bool no_smooth = false;
+  app.add_flag("--no-smooth", no_smooth, "LioOptions.smooth = false (the causal filter only)");
   CLI11_PARSE(app, argc, argv);
 
   const bool close = scan_voxel == "close";
@@ -63,6 +65,7 @@ int main(int argc, char** argv) {
   if (o_iters->count()) o.max_iterations = iters;
   if (o_cell->count()) o.map_cell_m = cell;
   if (o_research->count()) o.research_trans_m = research;
+  if (no_smooth) o.smooth = false;
   std::printf("options: %s, scan voxel %.3f m, map voxel %.3f m, cell %.3f m, knn %d, update points %d\n",
               close ? "close-range" : "custom", o.scan_voxel_m, o.map_voxel_m, o.map_cell_m, o.knn, o.max_update_points);
   synthetic::RigSpec rig;
@@ -91,7 +94,9 @@ int main(int argc, char** argv) {
   std::vector<StampedPose> rel;
   for (const auto& p : gt.poses()) rel.push_back({p.t, T0_inv * p.T});
   const Trajectory gt0(rel);
+  const auto t_run = std::chrono::steady_clock::now();
   const OdometryResult res = runOdometry(scans, imu, rig.T_imu_lidar, o);
+  const double run_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_run).count();
   double sum_ms = 0, max_ms = 0, sum_cpu = 0;
   std::printf("scan status raw range upd matched it rms_mm ms min_eig err_mm err_deg\n");
   for (const auto& s : res.scans) {
@@ -132,6 +137,10 @@ int main(int argc, char** argv) {
               sum_cpu / res.scans.size(), 1e3 / 10.0);
   std::printf("median per scan: wall %.2f ms, CPU %.2f ms; raw points per sweep %zu\n", median(wall), median(cpu),
               res.scans.empty() ? std::size_t{0} : res.scans.front().raw_points);
+  double scans_ms = 0;
+  for (const auto& s : res.scans) scans_ms += s.time_ms;
+  std::printf("whole run %.1f ms: scans %.1f ms, the rest (backward pass with smooth %s) %.1f ms\n", run_ms, scans_ms,
+              o.smooth ? "on" : "off", run_ms - scans_ms);
   std::printf("ATE raw %.2f mm (rot %.3f deg), aligned %.2f mm; RPE %.3f %% (%zu pairs)\n", 1e3 * ev.ate_raw.rmse_m,
               ev.ate_raw.rot_rmse_deg, 1e3 * ev.ate_aligned.rmse_m, ev.rpe.trans_percent, ev.rpe.pairs);
   rusage ru{};
