@@ -531,6 +531,12 @@ ScanOutput LidarInertialOdometry::processScan(const LidarScan& scan, std::size_t
     const double alpha = std::clamp((t - t_start) / span, 0.0, 1.0);
     out.imu_poses.push_back({t_origin_ + fromSeconds(t), interpolatePose(Pose::Identity(), dT, alpha) * T});
   }
+  if (o_.smooth) {
+    const TimeNs t_after_prev = t_origin_ + fromSeconds(t_start) + 1;
+    if (!poses.empty() && t_origin_ + fromSeconds(poses.front().first) > t_after_prev)
+      out.placement_poses.push_back({t_after_prev, dT * T_start});
+    for (const auto& [t, T] : poses) out.placement_poses.push_back({t_origin_ + fromSeconds(t), dT * T});
+  }
   out.has_pose = true;
   out.T_world_imu = {st.end_time, T_post};
   st.dense_ms = elapsedMs(lap);
@@ -975,6 +981,8 @@ void OdometryRun::process(const LidarScan& scan) {
   if (!out.has_pose) return;
   for (const auto& p : out.imu_poses)
     if (imu_poses_.empty() || p.t > imu_poses_.back().t) imu_poses_.push_back(p);
+  for (const auto& p : out.placement_poses)
+    if (placement_.empty() || p.t > placement_.back().second.t) placement_.emplace_back(static_cast<std::uint32_t>(i), p);
   if (lidar_poses_.empty() || out.T_world_imu.t > lidar_poses_.back().t) lidar_poses_.push_back(out.T_world_imu);
   if (sink_) {
     sink_(out.dense, static_cast<std::uint32_t>(i));
@@ -1015,7 +1023,21 @@ OdometryResult OdometryRun::finish() {
   res_.imu_trajectory = Trajectory(std::move(imu_poses_));
   res_.lidar_trajectory = Trajectory(std::move(lidar_poses_));
   res_.report = lio_.report();
-  if (lio_.options().smooth && !lio_.steps().empty()) applySmoothing(lio_.steps(), lio_.timeOrigin(), res_);
+  if (lio_.options().smooth && !lio_.steps().empty()) {
+    applySmoothing(lio_.steps(), lio_.timeOrigin(), res_);
+    // The placement poses, each scan moved with its own correction (rigidly, as its points).
+    std::vector<std::optional<Pose>> delta;
+    for (const auto& s : lio_.steps()) {
+      if (delta.size() <= s.scan) delta.resize(s.scan + 1);
+      delta[s.scan] = res_.lidar_trajectory.at(s.t) * s.posterior.T_world_imu().inverse();
+    }
+    std::vector<StampedPose> placed;
+    placed.reserve(placement_.size());
+    for (const auto& [scan, p] : placement_)
+      placed.push_back({p.t, scan < delta.size() && delta[scan] ? *delta[scan] * p.T : p.T});
+    res_.map_trajectory = Trajectory(std::move(placed));
+  }
+  placement_.clear();
   if (!res_.lidar_trajectory.empty())
     res_.report.data_duration_s = toSeconds(res_.lidar_trajectory.endTime() - res_.lidar_trajectory.startTime());
   addRunWarnings(res_.report);

@@ -121,6 +121,10 @@ struct ScanOutput {
   bool has_pose = false;                ///< false for skipped scans
   StampedPose T_world_imu;              ///< at stats.end_time (posterior)
   std::vector<StampedPose> imu_poses;   ///< IMU-rate poses in (previous end, end], corrected
+  /// Where the scan's dense points are placed (LioOptions::smooth only): the propagated poses with
+  /// the update's whole correction, i.e. deskewed by the IMU and placed rigidly with the posterior
+  /// at the scan end, from 1 ns after the previous end.
+  std::vector<StampedPose> placement_poses;
   DensePoints dense;
 };
 
@@ -261,6 +265,10 @@ struct OdometryResult {
   std::vector<ScanStats> scans;
   Trajectory imu_trajectory;    ///< T_world_imu at IMU rate
   Trajectory lidar_trajectory;  ///< T_world_imu at every scan end
+  /// With LioOptions::smooth: the dense points' placement (ScanOutput::placement_poses, each
+  /// scan moved with its smoothing correction). Mapping the scans with it (TrajectoryMapRun)
+  /// gives the filter's own points moved scan by scan with the smoothing.
+  Trajectory map_trajectory;
   DensePoints dense;            ///< every undistorted point (options.keep_dense_points)
   std::vector<std::uint32_t> dense_scan;  ///< scan index of each dense point
   RunReport report;
@@ -299,6 +307,7 @@ class OdometryRun {
   DenseSink sink_;
   OdometryResult res_;
   std::vector<StampedPose> imu_poses_, lidar_poses_;
+  std::vector<std::pair<std::uint32_t, StampedPose>> placement_;  // scan index, pose
   std::size_t index_ = 0;
 };
 

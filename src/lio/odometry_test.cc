@@ -8,6 +8,7 @@
 #include <random>
 
 #include "lio/synthetic.h"
+#include "lio/trajectory_map.h"
 #include "lio/trajectory_eval.h"
 
 namespace crackscan::lio {
@@ -200,6 +201,41 @@ TEST(Odometry, BadOptionsThrow) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("map_cell_m"), std::string::npos);
   }
+}
+
+}  // namespace
+}  // namespace crackscan::lio
+
+namespace crackscan::lio {
+namespace {
+
+// With smoothing, `crackscan odometry` and the pipeline build the dense map in a further pass
+// with OdometryResult::map_trajectory: that must put every point where the filter put it, moved
+// with its scan's smoothing correction (the held dense points here), not blend the scans.
+TEST(Odometry, MapTrajectoryPlacesThePointsLikeTheSmoothedFilter) {
+  synthetic::MotionSpec ms;
+  ms.duration_s = 4.0;
+  const SimData d = simulate(synthetic::roomScene(), ms, noisyRig());
+  LioOptions o = testOptions();
+  ASSERT_TRUE(o.smooth);
+  const OdometryResult res = runOdometry(d.scans, d.imu, d.rig.T_imu_lidar, o);
+  ASSERT_TRUE(res.report.smoothed);
+  ASSERT_FALSE(res.map_trajectory.empty());
+  const OdometryResult mapped = mapWithTrajectory(d.scans, res.map_trajectory, d.rig.T_imu_lidar, o, {}, 0);
+  ASSERT_EQ(mapped.dense.size(), res.dense.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < res.dense.size(); ++i)
+    worst = std::max(worst, static_cast<double>((mapped.dense.p_world[i] - res.dense.p_world[i]).norm()));
+  // The IMU-rate trajectory spreads each update's correction over its scan (a shear of the scan).
+  const OdometryResult spread = mapWithTrajectory(d.scans, res.imu_trajectory, d.rig.T_imu_lidar, o, {}, 0);
+  double worst_spread = 0;
+  for (std::size_t i = 0; i < std::min(spread.dense.size(), res.dense.size()); ++i)
+    worst_spread = std::max(worst_spread, static_cast<double>((spread.dense.p_world[i] - res.dense.p_world[i]).norm()));
+  std::printf("largest point difference: map trajectory %.4f mm, IMU-rate trajectory %.4f mm\n", 1e3 * worst,
+              1e3 * worst_spread);
+  EXPECT_LT(worst, 5e-5) << "m";  // 0.014 mm here; the IMU-rate trajectory gives 2.5 mm
+  // And the smoothing moved something, so the test is not of two identical maps.
+  EXPECT_GT(res.report.max_smoothing_correction_m, 0.0);
 }
 
 }  // namespace

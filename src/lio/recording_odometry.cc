@@ -108,9 +108,9 @@ RecordingOdometry runRecordingOdometry(const std::string& recording, const Pose&
     for (const auto& s : imu) run.addImu(s);
     imu = {};
     streamScans(run);
-    if (map_after && !r.odometry.imu_trajectory.empty()) {
+    if (map_after && !r.odometry.map_trajectory.empty()) {
       ScopedStep map_step("odometry/map with the smoothed trajectory");
-      TrajectoryMapRun mapper(r.odometry.imu_trajectory, run.T_imu_lidar(), o.lio, o.dense_sink);
+      TrajectoryMapRun mapper(r.odometry.map_trajectory, run.T_imu_lidar(), o.lio, o.dense_sink);
       h.on_image = nullptr;
       ro.read_images = false;
       h.on_scan = [&](const LidarScan& s) { mapper.addScan(s); };

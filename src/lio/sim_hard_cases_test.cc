@@ -76,7 +76,7 @@ TEST(SimHardCases, SingleWallWithGroundIsFlagged) {
 }
 
 // The same wall with the camera (2 Hz, 819 px): the camera aid fills the direction along the
-// wall (12 s, LiDAR and IMU alone: 307 mm raw ATE, 660 mm at the end; with the camera 1.2 mm).
+// wall (12 s, LiDAR and IMU alone: 98 mm raw ATE smoothed, 212 mm at the end; with the camera 0.5 mm).
 TEST(SimHardCases, SingleWallWithGroundIsHeldByTheCamera) {
   simcases::SimCase c = simcases::makeCase("wall", 12.0);
   const SimCaseResult blind = run(c);
@@ -85,7 +85,7 @@ TEST(SimHardCases, SingleWallWithGroundIsHeldByTheCamera) {
   const VisualAidStats& v = r.res.report.visual;
   std::printf("camera aid: %zu images, %zu matched (%.0f inliers), %zu updates\n", v.images, v.matched_images,
               v.mean_inliers, v.updates);
-  EXPECT_GT(blind.eval.ate_raw.rmse_m, 0.1);
+  EXPECT_GT(blind.eval.ate_raw.rmse_m, 0.05);
   EXPECT_GE(v.updates, 18u);
   EXPECT_LT(r.eval.ate_raw.rmse_m, 0.005);
   EXPECT_LT(r.max_err_m, 0.01);
