@@ -928,7 +928,7 @@ OdometryRun::OdometryRun(const LioOptions& options, const Pose& T_imu_lidar, Den
   if (options.smooth && options.keep_dense_points && sink_)
     throw std::invalid_argument(
         "OdometryRun: a dense sink would get the points before the smoothing (options smooth and keep_dense_points); "
-        "map them afterwards with the smoothed trajectory (runRecordingOdometry does)");
+        "map them afterwards with OdometryResult::map_trajectory (runRecordingOdometry does)");
 }
 
 void OdometryRun::setCamera(const CameraModel& camera, const Pose& T_imu_camera, double camera_time_offset_s) {
@@ -992,7 +992,8 @@ void OdometryRun::process(const LidarScan& scan) {
   }
 }
 
-void applySmoothing(const std::vector<FilterStep>& steps, TimeNs t_origin, OdometryResult& res) {
+void applySmoothing(const std::vector<FilterStep>& steps, TimeNs t_origin, OdometryResult& res,
+                    const std::vector<std::pair<std::uint32_t, StampedPose>>& placement) {
   const SmoothingResult s = smoothSteps(steps);
   std::vector<StampedPose> filtered, smoothed;
   filtered.reserve(steps.size());
@@ -1012,6 +1013,13 @@ void applySmoothing(const std::vector<FilterStep>& steps, TimeNs t_origin, Odome
     if (k >= delta.size() || !delta[k]) continue;
     res.dense.p_world[i] = (*delta[k] * res.dense.p_world[i].cast<double>()).cast<float>();
   }
+  // The placement poses, each scan moved with its own correction (rigidly, as its points).
+  if (!placement.empty()) {
+    std::vector<StampedPose> placed;
+    placed.reserve(placement.size());
+    for (const auto& [k, p] : placement) placed.push_back({p.t, k < delta.size() && delta[k] ? *delta[k] * p.T : p.T});
+    res.map_trajectory = Trajectory(std::move(placed));
+  }
   res.report.smoothed = true;
   res.report.max_smoothing_correction_m = s.max_correction_m;
   res.report.max_smoothing_correction_rel_s = steps.empty() ? 0.0 : toSeconds(s.max_correction_t - t_origin);
@@ -1023,20 +1031,7 @@ OdometryResult OdometryRun::finish() {
   res_.imu_trajectory = Trajectory(std::move(imu_poses_));
   res_.lidar_trajectory = Trajectory(std::move(lidar_poses_));
   res_.report = lio_.report();
-  if (lio_.options().smooth && !lio_.steps().empty()) {
-    applySmoothing(lio_.steps(), lio_.timeOrigin(), res_);
-    // The placement poses, each scan moved with its own correction (rigidly, as its points).
-    std::vector<std::optional<Pose>> delta;
-    for (const auto& s : lio_.steps()) {
-      if (delta.size() <= s.scan) delta.resize(s.scan + 1);
-      delta[s.scan] = res_.lidar_trajectory.at(s.t) * s.posterior.T_world_imu().inverse();
-    }
-    std::vector<StampedPose> placed;
-    placed.reserve(placement_.size());
-    for (const auto& [scan, p] : placement_)
-      placed.push_back({p.t, scan < delta.size() && delta[scan] ? *delta[scan] * p.T : p.T});
-    res_.map_trajectory = Trajectory(std::move(placed));
-  }
+  if (lio_.options().smooth && !lio_.steps().empty()) applySmoothing(lio_.steps(), lio_.timeOrigin(), res_, placement_);
   placement_.clear();
   if (!res_.lidar_trajectory.empty())
     res_.report.data_duration_s = toSeconds(res_.lidar_trajectory.endTime() - res_.lidar_trajectory.startTime());

@@ -314,7 +314,10 @@ class OdometryRun {
 /// The backward pass (lio/smoother.h) over a run's steps (LidarInertialOdometry::steps()): the
 /// lidar-rate trajectory becomes the smoothed scan-end poses, the IMU-rate one and the held dense
 /// points (by OdometryResult::dense_scan) are moved with the corrections; the report says so.
-void applySmoothing(const std::vector<FilterStep>& steps, TimeNs t_origin, OdometryResult& res);
+/// `placement` (scan index, ScanOutput::placement_poses), each moved with its scan's
+/// correction, becomes OdometryResult::map_trajectory.
+void applySmoothing(const std::vector<FilterStep>& steps, TimeNs t_origin, OdometryResult& res,
+                    const std::vector<std::pair<std::uint32_t, StampedPose>>& placement = {});
 
 /// Offline run over a whole recording (IMU first, then the scans in order).
 OdometryResult runOdometry(const std::vector<LidarScan>& scans, const std::vector<ImuSample>& imu,

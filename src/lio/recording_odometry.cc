@@ -93,8 +93,8 @@ RecordingOdometry runRecordingOdometry(const std::string& recording, const Pose&
     TrajectoryMapRun run(o.trajectory, T_imu_lidar, o.lio, o.dense_sink);
     streamScans(run);
   } else {
-    // With smoothing, the map is built afterwards from the smoothed trajectory (a third pass over
-    // the file): the filter's own points would carry its jumps.
+    // With smoothing, the map is built afterwards with OdometryResult::map_trajectory (a third
+    // pass over the file): the points streamed by the filter would miss the smoothing.
     const bool map_after = o.lio.smooth && o.lio.keep_dense_points;
     LioOptions filter_options = o.lio;
     if (map_after) filter_options.keep_dense_points = false;
