@@ -99,6 +99,8 @@ void LioOptions::check() const {
   require(visual_map_depth_radius_px > 0, "visual_map_depth_radius_px", "must be > 0 [px]");
   require(visual_map_front_layer_m > 0, "visual_map_front_layer_m", "must be > 0 [m]");
   require(visual_map_range_m > 0, "visual_map_range_m", "must be > 0 [m]");
+  require(visual_surface_radius_m > 0, "visual_surface_radius_m", "must be > 0 [m]");
+  require(visual_weak_inlier_share >= 0 && visual_weak_inlier_share <= 1, "visual_weak_inlier_share", "must be in [0, 1]");
 }
 
 LioOptions closeRangeOptions() {

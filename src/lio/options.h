@@ -146,6 +146,9 @@ struct LioOptions {
   /// Where too few corners track from the predicted pose, retry from the whole image's shift (phase
   /// correlation): a moving start leaves the velocity unknown, and the prediction far off.
   bool visual_global_shift_fallback = true;
+  /// Also retry a set that passed with fewer PnP inliers than this share of its tracks (corners
+  /// that slid onto look-alike texture from a prediction far off); the set with more inliers wins.
+  double visual_weak_inlier_share = 0.5;
   double visual_depth_radius_px = 48;  ///< [px of the feature image] LiDAR points this close to a feature fit its plane
   double visual_depth_max_rms_m = 0.01;///< [m] flatness of that plane
   double visual_max_anchor_age_s = 3.0;///< [s] an anchor older than this is replaced even by a poorly anchored image
@@ -156,6 +159,12 @@ struct LioOptions {
   double visual_map_depth_radius_px = 256;    ///< [px of the feature image] map points this close fit the plane (5 cm voxels)
   double visual_map_front_layer_m = 0.15;     ///< [m] map points farther than this behind the nearest are hidden
   double visual_map_range_m = 2.5;            ///< [m] map points within this distance of the camera are offered
+  /// Where even the map has no points in the image (the camera faces a surface inside the LiDAR's
+  /// blind zone that it has never seen from farther away, as in a still start at 0.35 m), the
+  /// corners take their depth from a smooth surface fitted to the mapped ring around that blind
+  /// spot (lio/visual_aid.h depthFromSurface); only where the ring surrounds the view.
+  bool visual_surface_depth = true;
+  double visual_surface_radius_m = 1.0;       ///< [m] map points this far (across the optical axis) fit the surface
 
   // --- smoothing (lio/smoother.h)
   /// Rauch-Tung-Striebel backward pass over the whole run: the written trajectory and the dense
@@ -251,6 +260,7 @@ void visitFields(LioOptions& o, V& v) {
   v("visual_min_inliers", o.visual_min_inliers, "fewer inliers: no visual residuals");
   v("visual_max_rotation_deg", o.visual_max_rotation_deg, "[deg] PnP rotation this far from the prediction: rejected");
   v("visual_global_shift_fallback", o.visual_global_shift_fallback, "retry tracking from the whole image's shift where the prediction fails");
+  v("visual_weak_inlier_share", o.visual_weak_inlier_share, "a set with fewer PnP inliers than this share of its tracks is retried from the image shift too (0 = only failed sets)");
   v("visual_depth_radius_px", o.visual_depth_radius_px, "[px of the feature image] LiDAR points this close fit the feature's plane");
   v("visual_depth_max_rms_m", o.visual_depth_max_rms_m, "[m] flatness of that plane");
   v("visual_max_anchor_age_s", o.visual_max_anchor_age_s, "[s] older anchors are replaced by any image");
@@ -259,6 +269,8 @@ void visitFields(LioOptions& o, V& v) {
   v("visual_map_depth_radius_px", o.visual_map_depth_radius_px, "[px of the feature image] map points this close fit the plane");
   v("visual_map_front_layer_m", o.visual_map_front_layer_m, "[m] map points this far behind the nearest are hidden");
   v("visual_map_range_m", o.visual_map_range_m, "[m] map points this close to the camera are offered");
+  v("visual_surface_depth", o.visual_surface_depth, "depth from a surface fitted around the view where the map has no points in it");
+  v("visual_surface_radius_m", o.visual_surface_radius_m, "[m] map points this far across the optical axis fit that surface");
   v("smooth", o.smooth, "smooth the trajectory with a backward pass (the map and outputs use it)");
   v("keep_dense_points", o.keep_dense_points, "collect the dense map (needed by cleaning)");
   v("dense_stride", o.dense_stride, "keep every n-th dense point");

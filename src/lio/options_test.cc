@@ -29,7 +29,7 @@ std::string errorOf(const std::string& yaml) {
 TEST(LioOptions, EveryFieldHasOneKey) {
   LioOptions o;
   const auto keys = options_yaml::keys(o);
-  EXPECT_EQ(keys.size(), 88u);
+  EXPECT_EQ(keys.size(), 91u);
   EXPECT_EQ(keys.front(), "blind_m");
   EXPECT_EQ(keys.back(), "dense_stride");
 }

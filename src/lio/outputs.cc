@@ -106,6 +106,8 @@ nlohmann::json visualJson(const RunReport& r) {
           {"anchored_images", v.anchored_images},
           {"map_depth_images", v.map_depth_images},
           {"map_depth_points", v.map_depth_points},
+          {"surface_depth_images", v.surface_depth_images},
+          {"surface_depth_points", v.surface_depth_points},
           {"shift_fallbacks", v.shift_fallbacks},
           {"mean_inliers", v.mean_inliers},
           {"updates", v.updates}};

@@ -107,6 +107,45 @@ TEST(SimHardCases, TunnelLiningIsHeldByTheCamera) {
   EXPECT_LT(r.max_err_m, 0.01);
 }
 
+// Along the tunnel's side wall with the camera 0.35 m from it, after a still start: the image lies
+// inside the LiDAR's blind zone, which no scan has mapped, so neither the scan nor the map gives
+// its corners a depth; only a surface fitted to the mapped band around the blind spot does.
+TEST(SimHardCases, CloseTunnelWallStillStartIsHeldByTheCamera) {
+  simcases::SimCase c = simcases::makeCase("tunnel-close", 8.0);
+  c.camera_rate_hz = 2.0;
+  LioOptions no_surface = closeRangeOptions();
+  no_surface.visual_surface_depth = false;
+  const SimCaseResult before = run(c, no_surface);
+  const SimCaseResult r = run(c);
+  const auto& v = r.res.report.visual;
+  std::printf("surface depth: %zu images, %zu corners; without it %zu of %zu images anchored, %zu updates\n",
+              v.surface_depth_images, v.surface_depth_points, before.res.report.visual.anchored_images,
+              before.res.report.visual.images, before.res.report.visual.updates);
+  EXPECT_EQ(before.res.report.visual.surface_depth_images, 0u);
+  EXPECT_GT(v.surface_depth_images, 0u);
+  EXPECT_GT(v.updates, before.res.report.visual.updates);
+  EXPECT_LT(r.max_err_m, 0.5 * before.max_err_m);
+}
+
+// A moving start in the tunnel with the camera at 1 Hz: the velocity is unknown, the prediction
+// of the next image is off by more than Lucas-Kanade reaches, and a few corners that slid onto
+// look-alike grain can still agree on a wrong translation. Such a weak set is retried from the
+// whole image's shift, and the set with more inliers wins.
+TEST(SimHardCases, TunnelMovingStartWithASlowCamera) {
+  simcases::SimCase c = simcases::makeCase("tunnel-side", 12.0, 0.0);
+  c.camera_rate_hz = 1.0;
+  LioOptions failed_only = closeRangeOptions();
+  failed_only.visual_weak_inlier_share = 0.0;
+  const SimCaseResult before = run(c, failed_only);
+  const SimCaseResult r = run(c);
+  std::printf("shift retries %zu (only failed sets: %zu); max error %.1f mm (%.1f mm)\n",
+              r.res.report.visual.shift_fallbacks, before.res.report.visual.shift_fallbacks, 1e3 * r.max_err_m,
+              1e3 * before.max_err_m);
+  EXPECT_LT(r.max_err_m, 0.02);
+  EXPECT_LT(r.eval.ate_raw.rmse_m, 0.01);
+  EXPECT_LT(r.max_err_m, 0.5 * before.max_err_m);
+}
+
 // On the pier the LiDAR's weak direction is a rotation about the member's axis, which the gyro
 // holds: the camera is not used there and the trajectory is the LiDAR-IMU one.
 TEST(SimHardCases, PierRotationalDegeneracyIsLeftToTheGyro) {

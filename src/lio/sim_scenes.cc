@@ -38,7 +38,7 @@ double pierLoops(double duration_s, double static_s) { return std::max(0.05, (du
 
 }  // namespace
 
-std::vector<std::string> sceneNames() { return {"pier", "column", "wall", "tunnel", "yard"}; }
+std::vector<std::string> sceneNames() { return {"pier", "column", "wall", "tunnel", "tunnel-close", "tunnel-side", "yard"}; }
 
 std::string sceneYaml(const std::string& name, double duration_s, double static_s, double loops) {
   std::string y = "name: lio-" + name + "\n" + kMaterials + "primitives:\n";
@@ -65,6 +65,22 @@ std::string sceneYaml(const std::string& name, double duration_s, double static_
          "  - {name: floor, type: plane, center: [0, 0, 0], material: asphalt}\n";
     y += trajectoryYaml("[0, 0.8, 0]", 1.5, 0.3, 1.2, 0.1, "[0, -2.3, 1.6]", duration_s, static_s,
                         loopsOr(loops, std::max(0.05, (duration_s - static_s) / 40.0)));
+  } else if (name == "tunnel-close" || name == "tunnel-side") {
+    // The same lining, walked along its side wall: "tunnel-close" with the camera 0.35 m from it,
+    // looking into the LiDAR's blind zone (0.5 m), which it has never mapped from farther away;
+    // "tunnel-side" 0.9 m from it and twice as fast (0.2 m/s on average).
+    y += "  - {name: lining, type: cylinder, center: [0, 0, 1.5], rotation_deg: [0, 90, 0], radius: 2.5, height: 80.0, material: concrete, object: true}\n"
+         "  - {name: floor, type: plane, center: [0, 0, 0], material: asphalt}\n";
+    const bool close = name == "tunnel-close";
+    const double move_s = std::max(1.0, duration_s - static_s);
+    const double half = (close ? 0.05 : 0.1) * move_s, wall_y = close ? -2.15 : -1.6;
+    char buf[512];
+    std::snprintf(buf, sizeof buf,
+                  "trajectory:\n  static_start_s: %.3f\n  duration_s: %.3f\n  waypoints:\n"
+                  "    - {time_s: 0, position: [%.3f, %.3f, 1.45], look_at: [%.3f, -3.0, 1.45]}\n"
+                  "    - {time_s: %.3f, position: [%.3f, %.3f, 1.5], look_at: [%.3f, -3.0, 1.5]}\n",
+                  static_s, duration_s, -half, wall_y, -half, move_s, half, wall_y, half);
+    y += buf;
   } else if (name == "yard") {
     y += "  - {name: post, type: cylinder, center: [0, 0, 1.0], radius: 0.1, height: 2.0, material: concrete, object: true}\n"
          "  - {name: ground, type: plane, center: [0, 0, 0], material: asphalt}\n"

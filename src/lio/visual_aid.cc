@@ -4,6 +4,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <opencv2/calib3d.hpp>
@@ -15,7 +16,8 @@ namespace crackscan::lio {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDegToRad = kPi / 180.0;
 
 cv::Mat toGrey8(const cv::Mat& img) {
   cv::Mat g = greyOf(img);
@@ -165,25 +167,38 @@ std::vector<VisualObservation> VisualTracker::match(const VisualFrame& frame, co
   std::vector<int> inliers;
   track(frame, idx, p1, X, x);
   bool ok = solvePose(X, x, T_cw, inliers);
-  if (!ok && o_.visual_global_shift_fallback) {
-    // The prediction is too far off for Lucas-Kanade (a moving start leaves the velocity unknown,
-    // and in a tunnel nothing else corrects it): start from the whole image's shift instead
-    // (phase correlation of the two feature images, high-passed by default).
+  // A weak set (most tracks rejected by RANSAC) from a prediction that is off by more than the
+  // pyramid reaches can still pass: corners that slid onto look-alike texture agree on a wrong
+  // translation (a tunnel at 1 Hz camera rate: 17-35 inliers of 60-140 tracks).
+  const bool weak =
+      !ok || static_cast<double>(inliers.size()) < o_.visual_weak_inlier_share * static_cast<double>(X.size());
+  if (weak && o_.visual_global_shift_fallback) {
+    // Try again from the whole image's shift (phase correlation of the two feature images,
+    // high-passed by default): after a moving start the velocity is unknown, and in a tunnel
+    // nothing else corrects it. The set with more inliers wins.
     cv::Mat a, b;
     anchor_->grey.convertTo(a, CV_32F);
     frame.grey.convertTo(b, CV_32F);
     const cv::Point2d shift = cv::phaseCorrelate(a, b);
-    p1.clear();
-    idx.clear();
+    std::vector<cv::Point2f> q1;
+    std::vector<std::size_t> qidx;
     for (std::size_t i = 0; i < anchor_->px.size(); ++i) {
       const Vec2 q(anchor_->px[i].x() + shift.x, anchor_->px[i].y() + shift.y);
       if (!reduced_.inImage(q, 2.0)) continue;
-      p1.emplace_back(static_cast<float>(q.x()), static_cast<float>(q.y()));
-      idx.push_back(i);
+      q1.emplace_back(static_cast<float>(q.x()), static_cast<float>(q.y()));
+      qidx.push_back(i);
     }
     ++stats_.shift_fallbacks;
-    track(frame, idx, p1, X, x);
-    ok = solvePose(X, x, T_cw, inliers);
+    std::vector<cv::Point3d> X2;
+    std::vector<cv::Point2d> x2;
+    std::vector<int> inliers2;
+    track(frame, qidx, q1, X2, x2);
+    if (solvePose(X2, x2, T_cw, inliers2) && (!ok || inliers2.size() > inliers.size())) {
+      ok = true;
+      X = std::move(X2);
+      x = std::move(x2);
+      inliers = std::move(inliers2);
+    }
   }
   if (!ok) return obs;
   obs.reserve(inliers.size());
@@ -232,6 +247,29 @@ void VisualTracker::anchor(VisualFrame frame, const Pose& T_world_camera, const 
       }
     if (filled > 0) ++stats_.map_depth_images;
     stats_.map_depth_points += filled;
+  }
+  const auto depth_count = [&] {
+    return static_cast<int>(std::count_if(pc.begin(), pc.end(), [](const Vec3& p) { return p.allFinite(); }));
+  };
+  if (o_.visual_surface_depth && !map_pc.empty() && depth_count() < o_.visual_min_inliers) {
+    // The map has no points in the image either: interpolate across the blind spot.
+    std::vector<Vec2> sxn;
+    std::vector<std::size_t> which;
+    for (std::size_t i = 0; i < pc.size(); ++i)
+      if (!pc[i].allFinite()) {
+        sxn.push_back(xn[i]);
+        which.push_back(i);
+      }
+    const std::vector<Vec3> ps = depthFromSurface(sxn, map_pc, o_.visual_surface_radius_m, o_.visual_map_front_layer_m,
+                                                  o_.visual_depth_max_rms_m);
+    std::size_t filled = 0;
+    for (std::size_t k = 0; k < ps.size(); ++k)
+      if (ps[k].allFinite()) {
+        pc[which[k]] = ps[k];
+        ++filled;
+      }
+    if (filled >= static_cast<std::size_t>(o_.visual_min_inliers)) ++stats_.surface_depth_images;
+    stats_.surface_depth_points += filled;
   }
   frame.px.clear();
   frame.p_world.clear();
@@ -304,6 +342,106 @@ std::vector<Vec3> depthFromPoints(const std::vector<Vec2>& px, const std::vector
     if (std::abs(den) < 0.2 * ray.norm()) continue;  // grazing: depth too uncertain
     const double z = n.dot(c) / den;
     if (!(z > 0.05)) continue;
+    out[k] = ray * z;
+  }
+  return out;
+}
+
+std::vector<Vec3> depthFromSurface(const std::vector<Vec2>& xn, const std::vector<Vec3>& points_camera,
+                                   double radius_m, double front_layer_m, double max_rms_m) {
+  std::vector<Vec3> out(xn.size(), Vec3::Constant(kNaN));
+  if (xn.empty() || points_camera.empty() || !(radius_m > 0)) return out;
+  // Candidates across the optical axis, binned by sector (8) and ring (10 cm) around it; per bin
+  // the nearest layer only (the far side of a tunnel lies behind the same directions).
+  constexpr int kSectors = 8;
+  constexpr double kRing = 0.1;
+  const int rings = static_cast<int>(std::ceil(radius_m / kRing));
+  const auto bin = [&](const Vec3& p) {
+    const double a = std::atan2(p.y(), p.x()) + kPi;  // [0, 2 pi]
+    const int s = std::min(kSectors - 1, static_cast<int>(a / (2 * kPi) * kSectors));
+    const int r = std::min(rings - 1, static_cast<int>(std::hypot(p.x(), p.y()) / kRing));
+    return r * kSectors + s;
+  };
+  std::vector<double> zmin(static_cast<std::size_t>(rings * kSectors), std::numeric_limits<double>::infinity());
+  std::vector<const Vec3*> cand;
+  for (const Vec3& p : points_camera) {
+    if (!(p.z() > 0.05) || std::hypot(p.x(), p.y()) > radius_m) continue;
+    cand.push_back(&p);
+    auto& z = zmin[static_cast<std::size_t>(bin(p))];
+    z = std::min(z, p.z());
+  }
+  std::vector<const Vec3*> pts;
+  std::array<int, kSectors> per_sector{};
+  for (const Vec3* p : cand)
+    if (p->z() <= zmin[static_cast<std::size_t>(bin(*p))] + front_layer_m) {
+      pts.push_back(p);
+      ++per_sector[static_cast<std::size_t>(bin(*p) % kSectors)];
+    }
+  // The points must bracket the axis (two opposite sectors; a spinning LiDAR's band maps only
+  // the sides of a blind spot), and each ray must meet the surface within their extent.
+  constexpr int kMinPerSector = 3;
+  bool bracketed = false;
+  for (int s = 0; s < kSectors / 2; ++s)
+    bracketed |= per_sector[static_cast<std::size_t>(s)] >= kMinPerSector &&
+                 per_sector[static_cast<std::size_t>(s + kSectors / 2)] >= kMinPerSector;
+  if (!bracketed) return out;
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const Vec3* p : pts) {
+    lo = lo.cwiseMin(p->head<2>());
+    hi = hi.cwiseMax(p->head<2>());
+  }
+  // z = c0 + c1 x + c2 y + c3 x^2 + c4 x y + c5 y^2 (least squares; twice more without the points
+  // beyond 3 RMS).
+  using Vec6 = Eigen::Matrix<double, 6, 1>;
+  const auto basis = [](double x, double y) {
+    Vec6 b;
+    b << 1, x, y, x * x, x * y, y * y;
+    return b;
+  };
+  std::vector<char> keep(pts.size(), 1);
+  Vec6 c = Vec6::Zero();
+  double rms = 0;
+  for (int round = 0; round < 3; ++round) {
+    Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
+    Vec6 rhs = Vec6::Zero();
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      if (!keep[i]) continue;
+      const Vec6 b = basis(pts[i]->x(), pts[i]->y());
+      A.noalias() += b * b.transpose();
+      rhs += b * pts[i]->z();
+      ++n;
+    }
+    if (n < 12) return out;
+    Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(A);
+    if (ldlt.info() != Eigen::Success || ldlt.rcond() < 1e-12) return out;
+    c = ldlt.solve(rhs);
+    double ss = 0;
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      if (keep[i]) ss += std::pow(pts[i]->z() - basis(pts[i]->x(), pts[i]->y()).dot(c), 2);
+    rms = std::sqrt(ss / static_cast<double>(n));
+    const double cut = std::max(3.0 * rms, 0.002);
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      keep[i] = std::abs(pts[i]->z() - basis(pts[i]->x(), pts[i]->y()).dot(c)) <= cut;
+  }
+  if (!(rms <= max_rms_m)) return out;
+  // Each ray z (xn, 1) meets the surface where z = f(z xn): fixed-point iteration from the axis.
+  for (std::size_t k = 0; k < xn.size(); ++k) {
+    double z = c(0);
+    bool converged = false;
+    for (int it = 0; it < 30 && z > 0.05; ++it) {
+      const double zn = basis(z * xn[k].x(), z * xn[k].y()).dot(c);
+      converged = std::abs(zn - z) < 1e-7;
+      z = zn;
+      if (converged) break;
+    }
+    if (!converged || !(z > 0.05)) continue;
+    const double x = z * xn[k].x(), y = z * xn[k].y();
+    if (x < lo.x() || x > hi.x() || y < lo.y() || y > hi.y()) continue;
+    // Surface normal (-dz/dx, -dz/dy, 1): not grazing.
+    const Vec3 n(-(c(1) + 2 * c(3) * x + c(4) * y), -(c(2) + c(4) * x + 2 * c(5) * y), 1.0);
+    const Vec3 ray(xn[k].x(), xn[k].y(), 1.0);
+    if (std::abs(n.dot(ray)) < 0.2 * n.norm() * ray.norm()) continue;
     out[k] = ray * z;
   }
   return out;

@@ -51,6 +51,8 @@ struct VisualAidStats {
   std::size_t anchored_images = 0; ///< images anchored with >= visual_min_inliers 3D points
   std::size_t map_depth_images = 0;///< anchored images whose corners took depth from the map
   std::size_t map_depth_points = 0;///< corners given a depth by the map (over all images)
+  std::size_t surface_depth_images = 0;///< anchored images whose corners took depth from a surface fitted around the view
+  std::size_t surface_depth_points = 0;///< corners given a depth that way (over all images)
   std::size_t shift_fallbacks = 0; ///< matches retried from the whole image's shift (prediction too far off)
   double mean_inliers = 0;         ///< over matched images
 };
@@ -124,5 +126,16 @@ std::vector<Vec3> depthFromPoints(const std::vector<Vec2>& px, const std::vector
                                   const CameraModel& reduced, const std::vector<Vec3>& points_camera,
                                   double radius_px, int min_points, double max_rms_m,
                                   double front_layer_m = std::numeric_limits<double>::infinity());
+
+/// Depth of pixel rays (normalised undistorted coordinates) from a smooth surface through points
+/// around the view, for a surface closer than the LiDAR's minimum range that fills the image: the
+/// LiDAR mapped the ring around its blind spot, and the camera looks into the hole. A quadratic
+/// height field z(x, y) in the camera frame is fitted (least squares, outliers beyond 3 RMS
+/// dropped) to the nearest layer (front_layer_m) of the points within radius_m of the optical
+/// axis. All NaN unless those points lie on opposite sides of the axis (a spinning LiDAR's band
+/// maps only the sides of the blind spot) and fit within max_rms_m; NaN for a ray that meets the
+/// surface outside the points' extent (no extrapolation) or grazes it.
+std::vector<Vec3> depthFromSurface(const std::vector<Vec2>& xn, const std::vector<Vec3>& points_camera,
+                                   double radius_m, double front_layer_m, double max_rms_m);
 
 }  // namespace crackscan::lio

@@ -140,6 +140,55 @@ TEST(VisualAid, FrontLayerHidesTheSurfaceBehind) {
   }
 }
 
+// A tunnel lining (radius 2.5 m, axis along the camera's x) 0.35 m in front of the camera, mapped
+// only beside the LiDAR's blind spot: a band |y| <= 0.3 m at 0.4 m <= |x| <= 1 m (a spinning
+// LiDAR's rings), 5 mm apart, with the lining's far side 4.6 m away behind the same directions.
+std::vector<Vec3> liningBand(bool both_sides) {
+  const double R = 2.5, d = 0.35;
+  std::vector<Vec3> pts;
+  for (double x = -1.0; x <= 1.0; x += 0.005)
+    for (double y = -0.3; y <= 0.3; y += 0.005) {
+      if (std::abs(x) < 0.4 || (!both_sides && x < 0)) continue;
+      pts.emplace_back(x, y, std::sqrt(R * R - y * y) - (R - d));
+      pts.emplace_back(x, y, 4.65);
+    }
+  return pts;
+}
+
+TEST(VisualAid, SurfaceAroundTheBlindSpotGivesTheDepth) {
+  const double R = 2.5, d = 0.35;
+  std::vector<Vec2> xn;
+  for (double u = -0.6; u <= 0.6 + 1e-9; u += 0.2)
+    for (double v = -0.5; v <= 0.5 + 1e-9; v += 0.25) xn.emplace_back(u, v);
+  const std::vector<Vec3> got = depthFromSurface(xn, liningBand(true), 1.0, 0.15, 0.01);
+  for (std::size_t k = 0; k < xn.size(); ++k) {
+    ASSERT_TRUE(got[k].allFinite()) << k;
+    // The true depth: the ray z (u, v, 1) on y^2 + (z + R - d)^2 = R^2.
+    const double u = xn[k].x(), v = xn[k].y();
+    double z = d;
+    for (int it = 0; it < 50; ++it) z = std::sqrt(R * R - (z * v) * (z * v)) - (R - d);
+    EXPECT_NEAR(got[k].z(), z, 5e-4) << u << " " << v;
+    EXPECT_NEAR(got[k].x(), u * got[k].z(), 1e-9);
+  }
+}
+
+TEST(VisualAid, SurfaceDepthOnlyBetweenThePoints) {
+  // Points on one side only: the view would be extrapolated, so no depth at all.
+  const std::vector<Vec2> xn = {{0.0, 0.0}, {0.3, 0.2}};
+  for (const auto& p : depthFromSurface(xn, liningBand(false), 1.0, 0.15, 0.01)) EXPECT_FALSE(p.allFinite());
+  // Both sides, but a ray that meets the lining beyond the band (|y| > 0.3 m): none for it.
+  const std::vector<Vec3> got = depthFromSurface({{0.0, 0.0}, {0.0, 1.2}}, liningBand(true), 1.0, 0.15, 0.01);
+  EXPECT_TRUE(got[0].allFinite());
+  EXPECT_FALSE(got[1].allFinite());
+  // Not a smooth surface (points scattered by 5 cm): no depth.
+  std::vector<Vec3> rough = liningBand(true);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0.0, 0.05);
+  for (auto& p : rough)
+    if (p.z() < 1) p.z() += n(rng);
+  for (const auto& p : depthFromSurface(xn, rough, 1.0, 0.15, 0.01)) EXPECT_FALSE(p.allFinite());
+}
+
 TEST(VisualAid, MapGivesTheDepthWhereTheScanHasNone) {
   // A surface inside the LiDAR's minimum range: the scan has no points in view, the map has them
   // (5 cm voxels) from earlier, farther poses.
