@@ -177,7 +177,10 @@ void combineStationViews(Station& st, const StationOptions& o) {
   st.width_mm = weightedMedian(w, wt);
   st.width_mask_mm = weightedMedian(wm, wt);
   st.width_profile_mm = weightedMedian(wp, wt);
-  st.uncertainty_mm = used.size() > 1 ? weightedMad(w, wt, st.width_mm) : 0.0;
+  // The spread of the views about that median, unweighted: with one view carrying more than half
+  // the weight a weighted MAD is 0 however much the others disagree (two views at 0.41 and
+  // 0.30 mm gave 0.30 +- 0.00 mm).
+  st.uncertainty_mm = used.size() > 1 ? weightedMad(w, std::vector<double>(w.size(), 1.0), st.width_mm) : 0.0;
   st.status = "measured";
 }
 

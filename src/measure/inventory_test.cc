@@ -89,6 +89,13 @@ TEST(Inventory, MultiViewWeightedMedianKeepsSpreadAndFlagsCoarseViews) {
   EXPECT_GT(st.uncertainty_mm, 0.0);
   EXPECT_LT(st.uncertainty_mm, 0.05);
   EXPECT_NEAR(st.best_footprint_mm_per_px, 0.1, 1e-12);
+  // Two views, one of them carrying most of the weight: the spread still shows their disagreement
+  // (1.4826 x the median of 0 and 0.11 mm), where a weighted MAD would be 0.
+  Station two;
+  two.views = {view(0.30, 0.1, "ok"), view(0.41, 0.3, "ok")};
+  combineStationViews(two, o);
+  EXPECT_DOUBLE_EQ(two.width_mm, 0.30);
+  EXPECT_NEAR(two.uncertainty_mm, 1.4826 * 0.055, 1e-9);
   // Only coarse views: flagged, no width guessed.
   Station c;
   c.views = {view(0.4, 0.5, "coarse"), view(0.6, 0.6, "oblique")};
