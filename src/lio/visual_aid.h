@@ -53,7 +53,7 @@ struct VisualAidStats {
   std::size_t map_depth_points = 0;///< corners given a depth by the map (over all images)
   std::size_t surface_depth_images = 0;///< anchored images whose corners took depth from a surface fitted around the view
   std::size_t surface_depth_points = 0;///< corners given a depth that way (over all images)
-  std::size_t shift_fallbacks = 0; ///< matches retried from the whole image's shift (prediction too far off)
+  std::size_t shift_fallbacks = 0; ///< matches retried from the whole image's shift (failed or weak from the prediction)
   double mean_inliers = 0;         ///< over matched images
 };
 
