@@ -30,6 +30,11 @@ std::string trajectoryYaml(const std::string& center, double rx, double ry, doub
   return buf;
 }
 
+// A horizontal cylinder (axis along x, r 2.5 m) with a floor at z = 0, 1 m above its bottom.
+const char* kTunnelLining =
+    "  - {name: lining, type: cylinder, center: [0, 0, 1.5], rotation_deg: [0, 90, 0], radius: 2.5, height: 80.0, material: concrete, object: true}\n"
+    "  - {name: floor, type: plane, center: [0, 0, 0], material: asphalt}\n";
+
 double loopsOr(double loops, double fallback) { return loops > 0 ? loops : fallback; }
 
 // The pier: one loop takes about 40 s (9.9 deg/s, 0.15 m/s at 0.9 m radius); a shorter
@@ -61,16 +66,14 @@ std::string sceneYaml(const std::string& name, double duration_s, double static_
   } else if (name == "tunnel") {
     // Axis along x (local z rotated by 90 deg about y); the floor at z = 0 cuts the circle 1 m
     // above its bottom. The caps are 40 m away, beyond the odometry's range.
-    y += "  - {name: lining, type: cylinder, center: [0, 0, 1.5], rotation_deg: [0, 90, 0], radius: 2.5, height: 80.0, material: concrete, object: true}\n"
-         "  - {name: floor, type: plane, center: [0, 0, 0], material: asphalt}\n";
+    y += kTunnelLining;
     y += trajectoryYaml("[0, 0.8, 0]", 1.5, 0.3, 1.2, 0.1, "[0, -2.3, 1.6]", duration_s, static_s,
                         loopsOr(loops, std::max(0.05, (duration_s - static_s) / 40.0)));
   } else if (name == "tunnel-close" || name == "tunnel-side") {
     // The same lining, walked along its side wall: "tunnel-close" with the camera 0.35 m from it,
     // looking into the LiDAR's blind zone (0.5 m), which it has never mapped from farther away;
     // "tunnel-side" 0.9 m from it and twice as fast (0.2 m/s on average).
-    y += "  - {name: lining, type: cylinder, center: [0, 0, 1.5], rotation_deg: [0, 90, 0], radius: 2.5, height: 80.0, material: concrete, object: true}\n"
-         "  - {name: floor, type: plane, center: [0, 0, 0], material: asphalt}\n";
+    y += kTunnelLining;
     const bool close = name == "tunnel-close";
     const double move_s = std::max(1.0, duration_s - static_s);
     const double half = (close ? 0.05 : 0.1) * move_s, wall_y = close ? -2.15 : -1.6;

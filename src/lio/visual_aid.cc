@@ -224,7 +224,10 @@ void VisualTracker::anchor(VisualFrame frame, const Pose& T_world_camera, const 
   }
   std::vector<Vec3> pc =
       depthFromPoints(px, xn, reduced_, points_camera, o_.visual_depth_radius_px, 6, o_.visual_depth_max_rms_m);
-  const auto with_depth = static_cast<int>(std::count_if(pc.begin(), pc.end(), [](const Vec3& p) { return p.allFinite(); }));
+  const auto depth_count = [&] {
+    return static_cast<int>(std::count_if(pc.begin(), pc.end(), [](const Vec3& p) { return p.allFinite(); }));
+  };
+  const int with_depth = depth_count();
   const std::vector<Vec3> map_pc = o_.visual_map_depth && with_depth < o_.visual_map_depth_below_points && map_points_camera
                                         ? map_points_camera()
                                         : std::vector<Vec3>{};
@@ -248,9 +251,6 @@ void VisualTracker::anchor(VisualFrame frame, const Pose& T_world_camera, const 
     if (filled > 0) ++stats_.map_depth_images;
     stats_.map_depth_points += filled;
   }
-  const auto depth_count = [&] {
-    return static_cast<int>(std::count_if(pc.begin(), pc.end(), [](const Vec3& p) { return p.allFinite(); }));
-  };
   if (o_.visual_surface_depth && !map_pc.empty() && depth_count() < o_.visual_min_inliers) {
     // The map has no points in the image either: interpolate across the blind spot.
     std::vector<Vec2> sxn;
@@ -363,19 +363,19 @@ std::vector<Vec3> depthFromSurface(const std::vector<Vec2>& xn, const std::vecto
     return r * kSectors + s;
   };
   std::vector<double> zmin(static_cast<std::size_t>(rings * kSectors), std::numeric_limits<double>::infinity());
-  std::vector<const Vec3*> cand;
+  std::vector<std::pair<const Vec3*, int>> cand;  // point, bin
   for (const Vec3& p : points_camera) {
     if (!(p.z() > 0.05) || std::hypot(p.x(), p.y()) > radius_m) continue;
-    cand.push_back(&p);
-    auto& z = zmin[static_cast<std::size_t>(bin(p))];
+    cand.emplace_back(&p, bin(p));
+    auto& z = zmin[static_cast<std::size_t>(cand.back().second)];
     z = std::min(z, p.z());
   }
   std::vector<const Vec3*> pts;
   std::array<int, kSectors> per_sector{};
-  for (const Vec3* p : cand)
-    if (p->z() <= zmin[static_cast<std::size_t>(bin(*p))] + front_layer_m) {
+  for (const auto& [p, b] : cand)
+    if (p->z() <= zmin[static_cast<std::size_t>(b)] + front_layer_m) {
       pts.push_back(p);
-      ++per_sector[static_cast<std::size_t>(bin(*p) % kSectors)];
+      ++per_sector[static_cast<std::size_t>(b % kSectors)];
     }
   // The points must bracket the axis (two opposite sectors; a spinning LiDAR's band maps only
   // the sides of a blind spot), and each ray must meet the surface within their extent.
@@ -399,6 +399,7 @@ std::vector<Vec3> depthFromSurface(const std::vector<Vec2>& xn, const std::vecto
     return b;
   };
   std::vector<char> keep(pts.size(), 1);
+  std::vector<double> residual(pts.size(), 0.0);
   Vec6 c = Vec6::Zero();
   double rms = 0;
   for (int round = 0; round < 3; ++round) {
@@ -417,12 +418,13 @@ std::vector<Vec3> depthFromSurface(const std::vector<Vec2>& xn, const std::vecto
     if (ldlt.info() != Eigen::Success || ldlt.rcond() < 1e-12) return out;
     c = ldlt.solve(rhs);
     double ss = 0;
-    for (std::size_t i = 0; i < pts.size(); ++i)
-      if (keep[i]) ss += std::pow(pts[i]->z() - basis(pts[i]->x(), pts[i]->y()).dot(c), 2);
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      residual[i] = pts[i]->z() - basis(pts[i]->x(), pts[i]->y()).dot(c);
+      if (keep[i]) ss += residual[i] * residual[i];
+    }
     rms = std::sqrt(ss / static_cast<double>(n));
     const double cut = std::max(3.0 * rms, 0.002);
-    for (std::size_t i = 0; i < pts.size(); ++i)
-      keep[i] = std::abs(pts[i]->z() - basis(pts[i]->x(), pts[i]->y()).dot(c)) <= cut;
+    for (std::size_t i = 0; i < pts.size(); ++i) keep[i] = std::abs(residual[i]) <= cut;
   }
   if (!(rms <= max_rms_m)) return out;
   // Each ray z (xn, 1) meets the surface where z = f(z xn): fixed-point iteration from the axis.
